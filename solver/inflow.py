@@ -70,7 +70,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from solver.assemble import (
+import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+from solver.cpu_terms import cubic_w, wendland_w
+from solver.layout import (
+    BUFFER,
     C_AK,
     C_B,
     C_CELL_INV,
@@ -83,15 +86,12 @@ from solver.assemble import (
     CELLS_PER_SUPPORT,
     NO_PHASE,
     NO_PHASE_CONSTANTS,
+    OUT_ZONE,
     P_RHO0,
 )
-from solver.kernels import cubic_w, wendland_w
 
-#: ``outflag`` of a particle removed by a zone (dropped by the cell sort, never in PartOut)
-OUT_ZONE = 3
 #: ``zone`` value of a particle outside every zone (xmlcase.particleset)
 NO_ZONE = 255
-BUFFER = 3
 
 # Columns of the float zone table (internal axes: x, z in 2-D; x, y, z in 3-D).
 F_ORIGIN, F_DIR, F_E1, F_E2 = 0, 3, 6, 9

@@ -1,6 +1,7 @@
 """Time integration: equation of state, variable time step, Verlet and Symplectic updates.
 
-All kernels are feature-independent module-level functions (they loop over ``pos.shape[1]``
+All kernels are feature-independent module-level functions (the formulas they share with the
+GPU backend come from ``solver.terms``) (they loop over ``pos.shape[1]``
 components); ``solver.assemble`` picks the stepper class. Formulas follow DualSPHysics 5.4
 (``shared/reference/dualsphysics.md`` section 3):
 
@@ -19,9 +20,9 @@ components); ``solver.assemble`` picks the stepper class. Formulas follow DualSP
 * Dynamic boundary particles only evolve density, clamped at ``rho >= rho0`` after each update
   (``ComputeVelrhoBound``: "to prevent absorption").
 
-Excluded fluid particles get an ``outflag``: 1 out of the domain, 2 density outside RhopOut;
-255 marks a non-finite value and 254 a boundary particle whose density left RhopOut (both are
-divergence: the run stops).
+Excluded fluid particles get an ``outflag`` (codes in ``solver.layout``): out of the domain,
+density outside RhopOut; a non-finite value or a boundary particle whose density left RhopOut
+is divergence (the run stops).
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ import math
 
 from numba import njit, prange
 
-from solver.assemble import (
+import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+from solver.cpu_terms import dbc_density, tait_pressure
+from solver.layout import (
     C_B,
     C_DOMAIN_MAX,
     C_DOMAIN_MIN,
@@ -39,13 +42,11 @@ from solver.assemble import (
     C_RHO0,
     C_RHOPOUT_MAX,
     C_RHOPOUT_MIN,
+    DIVERGED_BOUNDARY,
+    DIVERGED_NONFINITE,
+    OUT_DENSITY,
+    OUT_POSITION,
 )
-
-OUT_POSITION = 1
-OUT_DENSITY = 2
-DIVERGED_BOUNDARY = 254
-DIVERGED_NONFINITE = 255
-OUT_REASONS = {OUT_POSITION: "position", OUT_DENSITY: "density"}
 
 
 @njit(parallel=True, cache=True)
@@ -55,7 +56,7 @@ def eos_tait(n, rho, press, cst):
     inv_rho0 = 1.0 / cst[C_RHO0]
     gamma = cst[C_GAMMA]
     for i in prange(n):
-        press[i] = b * ((rho[i] * inv_rho0) ** gamma - 1.0)
+        press[i] = tait_pressure(rho[i], b, inv_rho0, gamma)
 
 
 @njit(cache=True)
@@ -111,7 +112,7 @@ def _bound_density(i, rho_new, rho0, rmax, outflag):
         outflag[i] = DIVERGED_NONFINITE
     elif rho_new > rmax:
         outflag[i] = DIVERGED_BOUNDARY
-    return rho_new if rho_new > rho0 else rho0
+    return dbc_density(rho_new, rho0)
 
 
 @njit(parallel=True, cache=True)

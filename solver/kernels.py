@@ -1,8 +1,10 @@
-"""SPH smoothing kernels with support 2h: Wendland C2 and the cubic spline.
+"""SPH smoothing kernels with support 2h: Wendland C2 and the cubic spline (physics source).
 
-Both are written as functions of q = r/h and a precomputed normalisation, so the pair loop
-does no divisions by h. ``F`` is the gradient factor ``(1/r) dW/dr``, so that
-``grad_i W_ij = F(r_ij) * (r_i - r_j)``.
+Plain Python functions of q = r/h and a precomputed normalisation, so the pair loop does no
+divisions by h; ``solver.cpu_terms`` compiles them for the CPU kernels and ``solver.cuda`` for
+the GPU kernels (one source for both). ``F`` is the gradient factor ``(1/r) dW/dr``, so that
+``grad_i W_ij = F(r_ij) * (r_i - r_j)``. Numeric literals are avoided in the formulas where
+they would promote float32 arithmetic to float64: callers pass the typed constants.
 
 References
 ----------
@@ -15,8 +17,6 @@ J. Comput. Phys. 159, 290 (tensile correction).
 from __future__ import annotations
 
 import math
-
-from numba import njit
 
 from solver.features import Kernel
 
@@ -39,44 +39,45 @@ def kernel_constants(kind: Kernel, dim: int, h: float) -> tuple[float, float]:
     return ak, ak / h**2
 
 
-@njit(inline="always", cache=True)
 def wendland_w(q, ak):
-    """Wendland C2 kernel value, ``ak (1 + 2q)(1 - q/2)^4`` for q <= 2."""
-    if q >= 2.0:
-        return 0.0
+    """Wendland C2 kernel value, ``ak (1 + 2q)(1 - q/2)^4`` for q < 2, else 0."""
     w = 1.0 - 0.5 * q
     w2 = w * w
-    return ak * (1.0 + 2.0 * q) * w2 * w2
+    return ak * (1.0 + 2.0 * q) * w2 * w2 if q < 2.0 else 0.0 * ak
 
 
-@njit(inline="always", cache=True)
 def wendland_f(q, bk):
-    """Wendland C2 gradient factor ``(1/r) dW/dr = bk (1 - q/2)^3`` for q <= 2."""
-    if q >= 2.0:
-        return 0.0
+    """Wendland C2 gradient factor ``(1/r) dW/dr = bk (1 - q/2)^3`` for q < 2, else 0."""
     w = 1.0 - 0.5 * q
+    return bk * w * w * w if q < 2.0 else 0.0 * bk
+
+
+def wendland_f_inside(w, bk):
+    """Wendland C2 gradient factor from ``w = 1 - q/2`` of a pair known to be inside 2h.
+
+    The branch-free form of :func:`wendland_f` for the pair loops (``bk w^3``); the caller
+    masks pairs outside the support.
+    """
     return bk * w * w * w
 
 
-@njit(inline="always", cache=True)
 def cubic_w(q, ak):
-    """Cubic spline value: ``ak (1 - 1.5q^2 + 0.75q^3)`` (q <= 1), ``ak/4 (2 - q)^3`` (q <= 2)."""
+    """Cubic spline value: ``ak (1 - 1.5q^2 + 0.75q^3)`` (q <= 1), ``ak/4 (2 - q)^3`` (q < 2)."""
     if q >= 2.0:
-        return 0.0
+        return 0.0 * ak
     if q <= 1.0:
         return ak * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
     w = 2.0 - q
     return 0.25 * ak * w * w * w
 
 
-@njit(inline="always", cache=True)
 def cubic_f(q, bk):
     """Cubic spline gradient factor ``(1/r) dW/dr``.
 
-    ``bk (-3 + 2.25 q)`` for q <= 1, ``-0.75 bk (2 - q)^2 / q`` for 1 < q <= 2.
+    ``bk (-3 + 2.25 q)`` for q <= 1, ``-0.75 bk (2 - q)^2 / q`` for 1 < q < 2.
     """
     if q >= 2.0:
-        return 0.0
+        return 0.0 * bk
     if q <= 1.0:
         return bk * (-3.0 + 2.25 * q)
     w = 2.0 - q

@@ -63,8 +63,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from solver.assemble import (
+import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+from solver import terms
+from solver.cpu_terms import two_phase_pressure
+from solver.layout import (
     N_PHASE_CONSTANTS,
+    OUT_DENSITY,
     P_B,
     P_BETA,
     P_C0,
@@ -75,7 +79,6 @@ from solver.assemble import (
     P_RHOMAX,
     P_RHOMIN,
 )
-from solver.integrators import OUT_DENSITY
 
 WATER = 0
 AIR = 1
@@ -121,8 +124,8 @@ def pressure(rho: np.ndarray, phase: np.ndarray, cfg) -> np.ndarray:
     pc = phase_constants(cfg)
     k = np.asarray(phase, dtype=np.int64)
     rho = np.asarray(rho, dtype=np.float64)
-    p = pc[P_B + k] * ((rho / pc[P_RHO0 + k]) ** pc[P_GAMMA + k] - 1.0) + pc[P_CHI]
-    return p - np.where(k == AIR, pc[P_BETA] * rho * rho, 0.0)
+    return terms.two_phase_pressure(rho, pc[P_B + k], pc[P_RHO0 + k], pc[P_GAMMA + k],
+                                    pc[P_CHI], pc[P_BETA], k == AIR)
 
 
 @njit(parallel=True, cache=True)
@@ -135,11 +138,8 @@ def eos_two_phase(n, rho, phase, press, pcst):
     beta = pcst[P_BETA]
     for i in prange(n):
         k = phase[i]
-        r = rho[i]
-        p = pcst[P_B + k] * ((r / pcst[P_RHO0 + k]) ** pcst[P_GAMMA + k] - 1.0) + chi
-        if k == AIR:
-            p -= beta * r * r
-        press[i] = p
+        press[i] = two_phase_pressure(rho[i], pcst[P_B + k], pcst[P_RHO0 + k],
+                                      pcst[P_GAMMA + k], chi, beta, k == AIR)
 
 
 @njit(parallel=True, cache=True)
@@ -161,8 +161,9 @@ class TwoPhaseForces:
     """``forces(st)`` of a two-phase run: per-phase EOS, the pair interaction (the
     ``TWO_PHASE`` kernel of ``solver.assemble``), per-phase density bounds."""
 
-    def __init__(self, st, interact) -> None:
+    def __init__(self, st, interact, pair_work) -> None:
         self.interact = interact
+        self.pair_work = pair_work
         self.pcst = phase_constants(st.cfg)
 
     def __call__(self, st) -> None:
@@ -170,7 +171,7 @@ class TwoPhaseForces:
         eos_two_phase(st.n, a["rho"], a["phase"], a["press"], self.pcst)
         self.interact(st.n, a["pos"], a["vel"], a["rho"], a["press"], a["mass"], a["ptype"],
                       a["phase"], st.work["cell_begin"], st.grid, st.cst, self.pcst, a["ace"],
-                      a["arho"], a["viscdt"])
+                      a["arho"], a["viscdt"], *self.pair_work.rows(st))
         # Flags set here (on the state the previous update produced) are counted by this
         # step's scan and the particles leave at the next sort.
         flag_phase_density(st.n, a["rho"], a["phase"], a["ptype"], self.pcst, a["outflag"])

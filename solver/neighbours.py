@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+
 
 def grid_shape(dmin: np.ndarray, dmax: np.ndarray, cell: float, dim: int) -> np.ndarray:
     """Number of cells per axis ``(ncx, ncy, ncz)`` covering ``[dmin, dmax]`` (int64)."""

@@ -22,8 +22,9 @@ import numpy as np
 from solver import snapshot as snap_io
 from solver.assemble import make_stepper
 from solver.config import RunConfig
-from solver.integrators import DIVERGED_BOUNDARY, OUT_REASONS
+from solver.layout import DIVERGED_BOUNDARY, OUT_REASONS
 from solver.state import State, internal_axes, make_state, scratch_copy
+from solver.terms import tait_pressure
 from xmlcase.fileio import atomic_write_text
 
 RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
@@ -99,7 +100,7 @@ def snapshot_of(st: State, part: int) -> snap_io.Snapshot:
 
         press = pressure(rho, phase, cfg)
     else:
-        press = cfg.b * ((rho.astype(np.float64) / cfg.rhop0) ** cfg.gamma - 1.0)
+        press = tait_pressure(rho.astype(np.float64), cfg.b, 1.0 / cfg.rhop0, cfg.gamma)
     restart = {
         "vel": a["vel"][:n].copy(),
         "rho": rho.copy(),

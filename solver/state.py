@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from solver import assemble as asm
+from solver import layout as lay
+from solver.assemble import float_dtype, required_arrays
 from solver.config import RunConfig
-from solver.kernels import SUPPORT, kernel_constants
+from solver.kernels import SUPPORT, cubic_w, kernel_constants
 from solver.neighbours import grid_shape
 
 
@@ -27,40 +28,38 @@ def build_constants(cfg: RunConfig) -> tuple[np.ndarray, np.ndarray]:
     """The float64 constant array of the kernels and the grid shape ``(ncx, ncy, ncz)``."""
     f = cfg.features
     h = cfg.h
-    cst = np.zeros(asm.N_CONSTANTS, dtype=np.float64)
+    cst = np.zeros(lay.N_CONSTANTS, dtype=np.float64)
     ak, bk = kernel_constants(f.kernel, f.dim, h)
-    cell = SUPPORT * h / asm.CELLS_PER_SUPPORT
+    cell = SUPPORT * h / lay.CELLS_PER_SUPPORT
     support = SUPPORT * h
-    cst[asm.C_H] = h
-    cst[asm.C_SUPPORT2] = support * support
-    cst[asm.C_AK] = ak
-    cst[asm.C_BK] = bk
-    cst[asm.C_C0] = cfg.c0
-    cst[asm.C_B] = cfg.b
-    cst[asm.C_RHO0] = cfg.rhop0
-    cst[asm.C_GAMMA] = cfg.gamma
-    cst[asm.C_ETA2] = (0.1 * h) ** 2
-    cst[asm.C_VISCO] = cfg.visco
-    cst[asm.C_VISCO_BOUND] = cfg.visco * cfg.visco_bound_factor
-    cst[asm.C_DDTKH] = SUPPORT * h * cfg.density_dt_value
-    cst[asm.C_DDTGZ] = cfg.rhop0 * abs(cfg.gravity[2]) / cfg.b
+    cst[lay.C_H] = h
+    cst[lay.C_SUPPORT2] = support * support
+    cst[lay.C_AK] = ak
+    cst[lay.C_BK] = bk
+    cst[lay.C_C0] = cfg.c0
+    cst[lay.C_B] = cfg.b
+    cst[lay.C_RHO0] = cfg.rhop0
+    cst[lay.C_GAMMA] = cfg.gamma
+    cst[lay.C_ETA2] = (0.1 * h) ** 2
+    cst[lay.C_VISCO] = cfg.visco
+    cst[lay.C_VISCO_BOUND] = cfg.visco * cfg.visco_bound_factor
+    cst[lay.C_DDTKH] = SUPPORT * h * cfg.density_dt_value
+    cst[lay.C_DDTGZ] = cfg.rhop0 * abs(cfg.gravity[2]) / cfg.b
     if f.tensile_correction:
         # 1/W(dp') with q = 2/3 (DualSPHysics' CubicCte.od_wdeltap).
-        from solver.kernels import cubic_w
-
-        cst[asm.C_TENSILE_ODW] = 1.0 / cubic_w.py_func(2.0 / 3.0, ak)
-    cst[asm.C_RHOPOUT_MIN] = cfg.rhop_out_min
+        cst[lay.C_TENSILE_ODW] = 1.0 / cubic_w(2.0 / 3.0, ak)
+    cst[lay.C_RHOPOUT_MIN] = cfg.rhop_out_min
     if cfg.two_phase is not None:
         # The integrators check the envelope of all phases (air scaled by its rho0);
         # solver.multiphase.flag_phase_density applies each phase's own range.
-        cst[asm.C_RHOPOUT_MIN] = cfg.rhop_out_min * min(1.0, cfg.two_phase.air_rhop0
+        cst[lay.C_RHOPOUT_MIN] = cfg.rhop_out_min * min(1.0, cfg.two_phase.air_rhop0
                                                         / cfg.rhop0)
-    cst[asm.C_RHOPOUT_MAX] = cfg.rhop_out_max
-    cst[asm.C_CELL_INV] = 1.0 / cell
-    cst[asm.C_GRAV:asm.C_GRAV + 3] = cfg.gravity
-    cst[asm.C_ORIGIN:asm.C_ORIGIN + 3] = cfg.domain_min
-    cst[asm.C_DOMAIN_MIN:asm.C_DOMAIN_MIN + 3] = cfg.domain_min
-    cst[asm.C_DOMAIN_MAX:asm.C_DOMAIN_MAX + 3] = cfg.domain_max
+    cst[lay.C_RHOPOUT_MAX] = cfg.rhop_out_max
+    cst[lay.C_CELL_INV] = 1.0 / cell
+    cst[lay.C_GRAV:lay.C_GRAV + 3] = cfg.gravity
+    cst[lay.C_ORIGIN:lay.C_ORIGIN + 3] = cfg.domain_min
+    cst[lay.C_DOMAIN_MIN:lay.C_DOMAIN_MIN + 3] = cfg.domain_min
+    cst[lay.C_DOMAIN_MAX:lay.C_DOMAIN_MAX + 3] = cfg.domain_max
     axes = internal_axes(f.dim)
     dmin = np.array(cfg.domain_min)[axes]
     dmax = np.array(cfg.domain_max)[axes]
@@ -109,10 +108,10 @@ def make_state(cfg: RunConfig, pos: np.ndarray, vel: np.ndarray, rho: np.ndarray
     """
     f = cfg.features
     n = len(pos)
-    fdt = asm.float_dtype(f)
+    fdt = float_dtype(f)
     axes = internal_axes(f.dim)
     arrays: dict[str, np.ndarray] = {}
-    for name, (shape_kind, dtype_kind) in asm.required_arrays(f).items():
+    for name, (shape_kind, dtype_kind) in required_arrays(f).items():
         dtype = {"pos": np.float64, "float": fdt}.get(dtype_kind, dtype_kind)
         shape = (n, f.dim) if shape_kind == "vec" else (n,)
         arrays[name] = np.zeros(shape, dtype=dtype)
@@ -146,11 +145,6 @@ def make_state(cfg: RunConfig, pos: np.ndarray, vel: np.ndarray, rho: np.ndarray
     st.dt_pre = cfg.dtini
     return st
 
-
-#: Arrays carried from step to step (re-ordered by the cell sort); the others are rewritten
-#: every step.
-PERSISTENT = ("pos", "vel", "rho", "mass", "ptype", "mk", "idp", "vel_m1", "rho_m1", "phase",
-              "zone")
 
 
 def scratch_copy(st: State, k: int = 256) -> State:

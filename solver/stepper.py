@@ -8,7 +8,10 @@ interaction dominates.
 
 from __future__ import annotations
 
-from solver.assemble import NO_PHASE, NO_PHASE_CONSTANTS
+from typing import TYPE_CHECKING
+
+import numpy as np
+
 from solver.integrators import (
     dt_variable,
     eos_tait,
@@ -17,8 +20,52 @@ from solver.integrators import (
     symplectic_pre,
     verlet_update,
 )
+from solver.layout import C_CELL_INV, C_ORIGIN, NO_PHASE, NO_PHASE_CONSTANTS, PERSISTENT
 from solver.neighbours import permute, permute_rows, sort_by_cell
-from solver.state import PERSISTENT, State
+
+if TYPE_CHECKING:  # the state module sits above this one in the import order
+    from solver.state import State
+
+
+class NoZones:
+    """The zone stage of a case without inlet/outlet zones: every hook does nothing.
+
+    ``solver.assemble`` gives a stepper this null object (or ``solver.inflow.ZoneRunner``), so
+    the step composition has no ``if zones is not None`` branches.
+    """
+
+    def before_sort(self, st: State) -> None:
+        """No particles to convert, spawn or remove."""
+
+    def after_sort(self, st: State) -> None:
+        """No buffer values to impose."""
+
+    def after_update(self, st: State, dt: float) -> None:
+        """No buffer particles to move."""
+
+
+NO_ZONES = NoZones()
+
+
+class PairWork:
+    """Work arrays of the pair loop: neighbour data in contiguous rows (``solver.interact``).
+
+    ``pos`` is (dim, capacity) float64, ``val`` (dim + 3, capacity) of the run's float type
+    (velocity components, density, pressure, mass). They grow with the particle arrays.
+    """
+
+    def __init__(self, dim: int, dtype) -> None:
+        self.dim = dim
+        self.dtype = dtype
+        self.pos = np.zeros((dim, 0))
+        self.val = np.zeros((dim + 3, 0), dtype=dtype)
+
+    def rows(self, st: State) -> tuple[np.ndarray, np.ndarray]:
+        """``(pos, val)`` with room for ``st.n_alloc`` particles."""
+        if self.pos.shape[1] < st.n:
+            self.pos = np.zeros((self.dim, st.n_alloc))
+            self.val = np.zeros((self.dim + 3, st.n_alloc), dtype=self.dtype)
+        return self.pos, self.val
 
 
 class StepResult:
@@ -35,17 +82,17 @@ class StepResult:
 class Stepper:
     """Shared parts: cell sort, EOS + interaction, time step."""
 
-    def __init__(self, st: State, interact, forces=None) -> None:
+    def __init__(self, st: State, interact, pair_work: PairWork, forces=None,
+                 zones=NO_ZONES) -> None:
         self.interact = interact
+        self.pair_work = pair_work
         # A feature's own EOS + interaction (two-phase: solver.multiphase), chosen by assemble.
         self.forces_override = forces
         self.persistent = [k for k in PERSISTENT if k in st.arrays]
-        from solver.assemble import C_CELL_INV, C_ORIGIN
-
         self.origin = st.cst[C_ORIGIN:C_ORIGIN + 3].copy()
         self.cell_inv = float(st.cst[C_CELL_INV])
-        #: inlet/outlet zones (``solver.inflow.ZoneRunner``), set by ``solver.assemble``
-        self.zones = None
+        #: inlet/outlet zones (``solver.inflow.ZoneRunner``) or :data:`NO_ZONES`
+        self.zones = zones
 
     def sort(self, st: State) -> None:
         """Sort particles by cell, dropping excluded ones past ``st.n``.
@@ -53,8 +100,7 @@ class Stepper:
         With zones, particles are first converted, spawned and removed, and the buffer values
         are imposed once the cells are known (``solver.inflow``).
         """
-        if self.zones is not None:
-            self.zones.before_sort(st)
+        self.zones.before_sort(st)
         w = st.work
         a = st.arrays
         n_old = st.n
@@ -69,8 +115,7 @@ class Stepper:
             else:
                 permute(arr, order, tmp, n_old)
         a["outflag"][:n_old] = 0
-        if self.zones is not None:
-            self.zones.after_sort(st)
+        self.zones.after_sort(st)
 
     def forces(self, st: State) -> None:
         """Pressure from the EOS, then the pair interaction."""
@@ -81,7 +126,7 @@ class Stepper:
         eos_tait(st.n, a["rho"], a["press"], st.cst)
         self.interact(st.n, a["pos"], a["vel"], a["rho"], a["press"], a["mass"], a["ptype"],
                       NO_PHASE, st.work["cell_begin"], st.grid, st.cst, NO_PHASE_CONSTANTS,
-                      a["ace"], a["arho"], a["viscdt"])
+                      a["ace"], a["arho"], a["viscdt"], *self.pair_work.rows(st))
 
     def time_step(self, st: State) -> float:
         """DualSPHysics' variable dt (or DtFixed)."""
@@ -114,8 +159,7 @@ class VerletStepper(Stepper):
         a = st.arrays
         verlet_update(st.n, euler, dt, a["pos"], a["vel"], a["rho"], a["vel_m1"], a["rho_m1"],
                       a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
-        if self.zones is not None:
-            self.zones.after_update(st, dt)
+        self.zones.after_update(st, dt)
         return self.finish(st, dt)
 
 
@@ -135,7 +179,6 @@ class SymplecticStepper(Stepper):
         dt_c = self.time_step(st)
         symplectic_corr(st.n, dt, a["pos"], a["vel"], a["rho"], a["pos_pre"], a["vel_pre"],
                         a["rho_pre"], a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
-        if self.zones is not None:
-            self.zones.after_update(st, dt)
+        self.zones.after_update(st, dt)
         st.dt_pre = min(dt_p, dt_c)
         return self.finish(st, dt)

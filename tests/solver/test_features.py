@@ -19,6 +19,7 @@ from solver.features import (
     StepAlgorithm,
     ViscoTreatment,
 )
+from solver.interact import FASTMATH
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -45,12 +46,13 @@ def test_unsupported_features_are_clear_errors(kw, msg):
 def _fresh_ir(features):
     """LLVM IR of the interaction kernel compiled now (the disk-cached one can't be inspected)."""
     k = kernels_for(features).interact
-    fresh = numba.njit(parallel=True)(k.py_func)
+    fresh = numba.njit(parallel=True, fastmath=set(FASTMATH), error_model="numpy")(k.py_func)
     n = 2
     args = (n, np.zeros((n, features.dim)), np.zeros((n, features.dim)), np.ones(n), np.zeros(n),
             np.ones(n), np.ones(n, np.uint8), np.zeros(n, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
-            np.zeros(n), np.zeros(n))
+            np.zeros(n), np.zeros(n), np.zeros((features.dim, n)),
+            np.zeros((features.dim + 3, n)))
     fresh(*args)
     return "".join(fresh.inspect_llvm().values())
 
@@ -59,10 +61,10 @@ def test_disabled_density_diffusion_is_not_compiled():
     ir_none = _fresh_ir(Features(dim=2))
     ir_molteni = _fresh_ir(Features(dim=2, density_diffusion=DensityDT.MOLTENI))
     ir_fourtakas = _fresh_ir(Features(dim=2, density_diffusion=DensityDT.FOURTAKAS))
-    # Fourtakas' hydrostatic part needs a pow(); nothing else in the pair loop does.
-    assert not re.search(r"pow", ir_none)
-    assert re.search(r"pow", ir_fourtakas)
     assert len(ir_none) < len(ir_molteni) < len(ir_fourtakas)
+    # No pow() in any pair loop: Fourtakas' hydrostatic part is a series (solver.terms).
+    for ir in (ir_none, ir_molteni, ir_fourtakas):
+        assert not re.search(r"pow", ir)
 
 
 def test_state_layout_follows_integrator():

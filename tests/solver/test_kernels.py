@@ -14,8 +14,8 @@ from solver.features import Kernel
 from solver.kernels import cubic_f, cubic_w, kernel_constants, wendland_f, wendland_w
 
 FUNCS = {
-    Kernel.WENDLAND: (wendland_w.py_func, wendland_f.py_func),
-    Kernel.CUBIC: (cubic_w.py_func, cubic_f.py_func),
+    Kernel.WENDLAND: (wendland_w, wendland_f),
+    Kernel.CUBIC: (cubic_w, cubic_f),
 }
 
 

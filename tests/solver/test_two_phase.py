@@ -80,20 +80,20 @@ def test_eos_per_phase_with_background_pressure_and_cohesion():
 
 def test_single_phase_builds_nothing_of_two_phase(tmp_path):
     """Only the effects a scene calls for: no phase array, no two-phase kernel."""
-    from solver import assemble
+    from solver import assemble, interact
     from solver.assemble import make_stepper, required_arrays
 
     assert "phase" not in required_arrays(Features(dim=2))
     assert "phase" in required_arrays(Features(dim=2, two_phase=1))
-    assemble._make_interact.cache_clear()
+    interact.make_interact.cache_clear()
     assemble.kernels_for.cache_clear()
-    del assemble.BUILT[:]
+    del interact.BUILT[:]
     out = _case(tmp_path, "stilltank", dp=0.1, length=0.6, depth=0.3, height=0.5,
                 time_max=0.002, time_out=0.001)
     summary = run_case(out, progress=None, stream=None)
     assert summary["status"] == "finished"
     # one pair kernel, without TWO_PHASE (the last constant)
-    assert len(assemble.BUILT) == 1 and assemble.BUILT[0][-1] is False
+    assert len(interact.BUILT) == 1 and interact.BUILT[0][-1] is False
     snap = snap_io.read_snapshot(snap_io.list_snapshots(out / "data")[-1])
     assert snap.phase is None
     del make_stepper
