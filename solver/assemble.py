@@ -9,7 +9,8 @@ zones never imports ``solver.inflow``; a single-phase case compiles nothing of
 
 Import order of ``solver/`` (each layer imports only layers above it; tested with ``ast``)::
 
-    layout, jitcache, terms                     slots and codes, cache key, physics source
+    layout, threads, terms                      slots and codes, threading policy, physics
+    jitcache                                    cache key (imports threads)
     features -> kernels                         feature set, smoothing kernels (source)
     cpu_terms                                   the sources compiled for the CPU
     neighbours, integrators, interact,          CPU kernels

@@ -20,6 +20,8 @@ from pathlib import Path
 import numba
 from numba.core import caching
 
+import solver.threads  # noqa: F401  (threading policy in the environment before any kernel)
+
 HERE = Path(__file__).resolve().parent
 
 

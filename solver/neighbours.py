@@ -71,22 +71,17 @@ def sort_by_cell(n, pos, outflag, grid, origin, cell_inv, cell_of, cell_begin, o
 
 
 @njit(parallel=True, cache=True)
-def permute_rows(arr, order, tmp, n):
-    """Reorder rows ``0..n-1`` of a 2-D array in place: ``arr[k] = arr[order[k]]``."""
+def gather_rows(arr, order, out, n):
+    """Rows ``0..n-1`` of a 2-D array in sorted order: ``out[k] = arr[order[k]]``."""
     m = arr.shape[1]
     for k in prange(n):
         src = order[k]
         for d in range(m):
-            tmp[k, d] = arr[src, d]
-    for k in prange(n):
-        for d in range(m):
-            arr[k, d] = tmp[k, d]
+            out[k, d] = arr[src, d]
 
 
 @njit(parallel=True, cache=True)
-def permute(arr, order, tmp, n):
-    """Reorder entries ``0..n-1`` of a 1-D array in place: ``arr[k] = arr[order[k]]``."""
+def gather(arr, order, out, n):
+    """Entries ``0..n-1`` of a 1-D array in sorted order: ``out[k] = arr[order[k]]``."""
     for k in prange(n):
-        tmp[k] = arr[order[k]]
-    for k in prange(n):
-        arr[k] = tmp[k]
+        out[k] = arr[order[k]]

@@ -25,6 +25,7 @@ from solver.config import RunConfig
 from solver.layout import DIVERGED_BOUNDARY, OUT_REASONS
 from solver.state import State, internal_axes, make_state, scratch_copy
 from solver.terms import tait_pressure
+from solver.threads import policy as threads_policy
 from xmlcase.fileio import atomic_write_text
 
 RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
@@ -365,6 +366,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             "dt_clamped_to_dtmin": st.dt_clamped,
             "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
             "threads": _threads(),
+            "threading": threads_policy(),
             "features": cfg.features.as_dict(),
             "last_part": part,
         }

@@ -21,7 +21,7 @@ from solver.integrators import (
     verlet_update,
 )
 from solver.layout import C_CELL_INV, C_ORIGIN, NO_PHASE, NO_PHASE_CONSTANTS, PERSISTENT
-from solver.neighbours import permute, permute_rows, sort_by_cell
+from solver.neighbours import gather, gather_rows, sort_by_cell
 
 if TYPE_CHECKING:  # the state module sits above this one in the import order
     from solver.state import State
@@ -108,12 +108,17 @@ class Stepper:
                                 self.cell_inv, w["cell_of"], w["cell_begin"], w["order"]))
         order = w["order"]
         for key in self.persistent:
+            # Gather into the scratch buffer of the same type, then swap the two: one pass
+            # (and one parallel region) per array instead of a gather and a copy back.
             arr = a[key]
-            tmp = w[f"tmp_{arr.dtype.str}_{arr.ndim}"]
+            tmp_key = f"tmp_{arr.dtype.str}_{arr.ndim}"
+            tmp = w[tmp_key]
             if arr.ndim == 2:
-                permute_rows(arr, order, tmp, n_old)
+                gather_rows(arr, order, tmp, n_old)
             else:
-                permute(arr, order, tmp, n_old)
+                gather(arr, order, tmp, n_old)
+            a[key] = tmp
+            w[tmp_key] = arr
         a["outflag"][:n_old] = 0
         self.zones.after_sort(st)
 

@@ -23,7 +23,12 @@ from xmlcase.constants import Constants
 from xmlcase.errors import CaseError
 from xmlcase.inout import InOut, parse_inout, validate_inout
 from xmlcase.parameters import Parameters, parse_parameters
-from xmlcase.phases import Phases, parse_phases, parse_resolved_phases
+from xmlcase.phases import (
+    Phases,
+    parse_liquid_gas_properties,
+    parse_phases,
+    parse_resolved_phases,
+)
 from xmlcase.xmlread import Reader, parse_bytes, parse_file
 
 Vec3 = tuple[float, float, float]
@@ -168,7 +173,7 @@ def load_case(
     allowed_casedef = {"constantsdef", "mkconfig", "geometry", "initials", "predefinition",
                        "floatings", "motion", "normals", "properties", "phases"}
     for c in r.children(casedef, allowed_casedef):
-        if c.tag in ("floatings", "motion", "normals", "properties"):
+        if c.tag in ("floatings", "motion", "normals"):
             raise r.error(c, f"<{c.tag}> is not supported by stepsph",
                           expected="fixed boundaries and fluid only (remove the block)")
     for pre in [r.child(casedef, "predefinition")]:
@@ -201,6 +206,15 @@ def load_case(
 
     phases = parse_phases(r, r.child(casedef, "phases"), fluidcount=mkconfig.fluidcount,
                           chi=params.two_phase_chi, beta=params.two_phase_beta)
+    props_el = r.child(casedef, "properties")
+    gas = parse_liquid_gas_properties(r, props_el, fluidcount=mkconfig.fluidcount,
+                                      flow_type=params.flow_type,
+                                      mp_coefficient=params.mp_coefficient)
+    if gas is not None:
+        if phases is not None:
+            raise r.error(props_el, "gas phases given twice (<properties> and <phases>)",
+                          expected="one of DualSPHysics' <properties> or stepsph's <phases>")
+        phases = gas
     res_ph = r.child(execution, "phases")
     if res_ph is not None:
         phases = parse_resolved_phases(r, res_ph, phases)

@@ -208,7 +208,8 @@ def generate(case: Case) -> GenResult:
     phase_of: dict[int, Any] = {}
     if case.phases is not None:
         case = dataclasses.replace(case, phases=case.phases.resolve(
-            dp=case.geometry.dp, dim=case.dim, water_c0=ctes.speedsound, water_b=ctes.b))
+            dp=case.geometry.dp, dim=case.dim, water_c0=ctes.speedsound, water_b=ctes.b,
+            h=ctes.h, water_rhop0=ctes.rhop0))
         phase_of = {p.mkfluid: p for p in case.phases.air}
     has_air = air_mask is not None and bool(air_mask.any())
     hydro = ctes.rhopgradient in (2, 3) and (len(zrows) > 0 or has_air) and g > 0

@@ -232,6 +232,10 @@ class Parameters:
     precision: int = 64
     two_phase_chi: float = 0.0
     two_phase_beta: float = 0.0
+    #: DualSPHysics liquid-gas: 1 single-phase, 2 multiphase (xmlcase.phases)
+    flow_type: int = 1
+    #: DualSPHysics liquid-gas cohesion coefficient (xmlcase.phases: beta)
+    mp_coefficient: float = 0.0
     simulation_domain: SimulationDomain = field(default_factory=SimulationDomain)
 
 
@@ -329,6 +333,9 @@ KEYS: dict[str, tuple[str, Callable[[Reader, etree._Element, str], Any]]] = {
     "YPeriodicIncZ": ("y_periodic_inc_z", _float()),
     "ZPeriodicIncX": ("z_periodic_inc_x", _float()),
     "ZPeriodicIncY": ("z_periodic_inc_y", _float()),
+    # DualSPHysics 4.0 LiquidGas (read with <casedef><properties>: xmlcase.phases)
+    "FlowType": ("flow_type", _int(1, 2)),
+    "MPCoefficient": ("mp_coefficient", _float(nonneg=True)),
     # stepsph extensions
     "BoundRhopInit": ("bound_rhop_init", _int(0, 1)),
     "Precision": ("precision", _int(32, 64, choices=(32, 64))),

@@ -89,6 +89,9 @@ class Phases:
     phases: tuple[Phase, ...]
     chi: float = 0.0
     beta: float = 0.0
+    #: DualSPHysics' ``MPCoefficient`` (liquid-gas ``<properties>``); with it :meth:`resolve`
+    #: sets ``beta = 1.5 MPCoefficient h g rho0_water / rho0_gas`` (g = 9.81)
+    mp_coefficient: float = 0.0
 
     @property
     def air(self) -> tuple[Phase, ...]:
@@ -108,11 +111,13 @@ class Phases:
         return None
 
     def resolve(self, *, dp: float, dim: int, water_c0: float,
-                water_b: float | None = None) -> Phases:
+                water_b: float | None = None, h: float | None = None,
+                water_rhop0: float = 1000.0) -> Phases:
         """Fill speedsound, ``b = c0^2 rho0 / gamma`` and ``mass = rho0 dp^dim``.
 
         An auto speedsound is ``sqrt(gamma B_water / rho0)`` (equal B, Colagrossi & Landrini
-        2003) when ``water_b`` is given, else ``water_c0``.
+        2003) when ``water_b`` is given, else ``water_c0``. With an ``mp_coefficient``,
+        ``beta`` follows from it and ``h`` (DualSPHysics' liquid-gas cohesion).
         """
         out = []
         for p in self.phases:
@@ -125,7 +130,10 @@ class Phases:
             assert c0 is not None
             out.append(replace(p, speedsound=float(c0), b=float(c0 * c0 * p.rhop0 / p.gamma),
                                mass=float(p.rhop0 * dp**dim)))
-        return replace(self, phases=tuple(out))
+        beta = self.beta
+        if self.mp_coefficient > 0.0 and h is not None:
+            beta = 1.5 * self.mp_coefficient * h * 9.81 * water_rhop0 / out[0].rhop0
+        return replace(self, phases=tuple(out), beta=beta)
 
 
 _TYPES = ("water", "air")
@@ -189,7 +197,10 @@ def parse_resolved_phases(r: Reader, el: etree._Element, phases: Phases | None) 
                           expected="one <phase> per air phase")
         c0, b, m = vals[p.mkfluid]
         out.append(replace(p, speedsound=c0, b=b, mass=m))
-    return replace(phases, phases=tuple(out))
+    # chi and beta as resolved (beta may come from DualSPHysics' MPCoefficient and h)
+    chi = r.get_float(el, "chi", phases.chi, nonnegative=True)
+    beta = r.get_float(el, "beta", phases.beta, nonnegative=True)
+    return replace(phases, phases=tuple(out), chi=chi, beta=beta)
 
 
 def phases_element(phases: Phases) -> etree._Element:
@@ -203,3 +214,95 @@ def phases_element(phases: Phases) -> etree._Element:
             speedsound=repr(float(p.speedsound or 0.0)), b=repr(float(p.b or 0.0)),
             massfluid=repr(float(p.mass or 0.0))))
     return el
+
+
+#: ``<property>`` values of DualSPHysics' liquid-gas build, as attributes or as
+#: ``<name value="..."/>`` children
+_PROPERTY_KEYS = ("rhop0", "gamma", "cs0", "visco", "phasetype")
+
+
+def _property_values(r: Reader, prop: etree._Element) -> dict[str, float]:
+    """The numeric values of one ``<property>`` (attribute or ``<key value=""/>`` child)."""
+    r.check_attrs(prop, {"name", *_PROPERTY_KEYS})
+    vals: dict[str, float] = {}
+    for key in _PROPERTY_KEYS:
+        if prop.get(key) is not None:
+            vals[key] = r.get_float(prop, key, required=True)
+    for c in r.children(prop, set(_PROPERTY_KEYS)):
+        r.check_attrs(c, {"value"})
+        vals[c.tag] = r.get_float(c, "value", required=True)
+    return vals
+
+
+def parse_liquid_gas_properties(r: Reader, el: etree._Element | None, *, fluidcount: int,
+                                flow_type: int, mp_coefficient: float) -> Phases | None:
+    """DualSPHysics' liquid-gas ``<casedef><properties>`` as :class:`Phases` (or None).
+
+    The vocabulary of DualSPHysics 4.0 LiquidGas (``shared/reference/dualsphysics.md`` s. 6)::
+
+        <properties>
+          <links><link mkfluid="1" property="air"/></links>
+          <property name="air" rhop0="1.18" gamma="1.4" cs0="343.28" visco="0.05"
+                    phasetype="1"/>          <!-- or <rhop0 value="1.18"/> children -->
+        </properties>
+
+    with ``FlowType`` 2 and ``MPCoefficient`` in ``<parameters>``. A linked property of
+    ``phasetype`` 1 (gas) makes its fluid mk an air phase with that ``rhop0``, ``gamma`` and
+    ``cs0`` (the phase's own speed of sound); ``phasetype`` 0 (liquid) is the water of
+    ``<constantsdef>``. DualSPHysics' gas cohesion ``p -= a rho^2`` with
+    ``a = 1.5 MPCoefficient h g rho0_water / rho0_gas`` (g = 9.81) is this model's
+    ``beta`` (``TwoPhaseBeta``, set by :meth:`Phases.resolve` once h is known); its extra
+    gas-gas pair cohesion force and per-phase ``visco`` are not modelled (a warning says so).
+    ``properties`` blocks without a gas phase (e.g. Chrono materials) give None.
+    """
+    if el is None:
+        return None
+    props: dict[str, tuple[etree._Element, dict[str, float]]] = {}
+    links: list[tuple[etree._Element, int, str]] = []
+    for c in r.children(el, {"links", "property"}):
+        if c.tag == "property":
+            name = (c.get("name") or "").strip()
+            props[name] = (c, _property_values(r, c))
+            continue
+        for link in r.children(c, {"link"}):
+            mk = link.get("mkfluid")
+            if mk is None:
+                continue  # mkbound links name materials of boundaries (Chrono, floatings)
+            r.check_attrs(link, {"mkfluid", "mkbound", "property"})
+            links.append((link, r.get_int(link, "mkfluid", required=True, minimum=0,
+                                          maximum=fluidcount - 1),
+                          (link.get("property") or "").strip()))
+    out: list[Phase] = []
+    for link, mk, name in links:
+        if name not in props:
+            raise r.error(link, f"link to property {name!r}, which is not defined",
+                          expected="a <property name=...> of the same <properties>",
+                          suggestion=nearest(name, list(props)))
+        prop, vals = props[name]
+        phasetype = int(vals.get("phasetype", 0))
+        if phasetype not in (0, 1):
+            raise r.error(prop, f"phasetype={phasetype} is not known",
+                          expected="0 (liquid) or 1 (gas)")
+        if phasetype == 0:
+            continue
+        for key in ("rhop0", "gamma", "cs0"):
+            if key not in vals:
+                raise r.error(prop, f"gas property {name!r} lacks {key}",
+                              expected=f"{key}=... (DualSPHysics liquid-gas)")
+        out.append(Phase(mkfluid=mk, kind=PhaseKind.AIR, rhop0=vals["rhop0"],
+                         gamma=vals["gamma"], speedsound=vals["cs0"], speedsound_auto=False))
+        if "visco" in vals:
+            r.warn(prop, f"property {name!r}: per-phase visco={vals['visco']:g} is not "
+                   "modelled; the global Visco applies to every pair")
+    if not out:
+        if flow_type == 2:
+            r.warn(el, "FlowType 2 (multiphase) without a gas property linked to a mkfluid: "
+                   "the case is single-phase")
+        return None
+    if flow_type != 2:
+        r.warn(el, f"gas properties given with FlowType {flow_type}: DualSPHysics needs "
+               "FlowType 2; run as two-phase")
+    if mp_coefficient > 0.0:
+        r.warn(el, f"MPCoefficient {mp_coefficient:g}: the gas cohesion enters the EOS as beta "
+               "(DualSPHysics' extra gas-gas pair force is not modelled)")
+    return Phases(phases=tuple(out), mp_coefficient=float(mp_coefficient))

@@ -46,6 +46,10 @@ def test_unsupported_features_are_clear_errors(kw, msg):
 def _fresh_ir(features):
     """LLVM IR of the interaction kernel compiled now (the disk-cached one can't be inspected)."""
     k = kernels_for(features).interact
+    # Without vectorisation, so that the IR grows with the code compiled in (the vectoriser
+    # picks different loop versions per variant).
+    saved = numba.config.LOOP_VECTORIZE, numba.config.SLP_VECTORIZE
+    numba.config.LOOP_VECTORIZE = numba.config.SLP_VECTORIZE = False
     fresh = numba.njit(parallel=True, fastmath=set(FASTMATH), error_model="numpy")(k.py_func)
     n = 2
     args = (n, np.zeros((n, features.dim)), np.zeros((n, features.dim)), np.ones(n), np.zeros(n),
@@ -53,7 +57,10 @@ def _fresh_ir(features):
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
             np.zeros(n), np.zeros(n), np.zeros((features.dim, n)),
             np.zeros((features.dim + 3, n)))
-    fresh(*args)
+    try:
+        fresh(*args)
+    finally:
+        numba.config.LOOP_VECTORIZE, numba.config.SLP_VECTORIZE = saved
     return "".join(fresh.inspect_llvm().values())
 
 

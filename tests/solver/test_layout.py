@@ -11,7 +11,7 @@ SOLVER = Path(__file__).resolve().parents[2] / "solver"
 #: The import order of solver/ drawn in solver/assemble.py's docstring: a module may import
 #: only modules of an earlier (smaller) layer, or of its own layer when listed in SAME_LAYER.
 LAYERS = {
-    "layout": 0, "jitcache": 0, "terms": 0,
+    "layout": 0, "threads": 0, "jitcache": 0.5, "terms": 0,
     "features": 1, "kernels": 2,
     "cpu_terms": 3,
     "neighbours": 4, "integrators": 4, "interact": 4, "multiphase": 4, "inflow": 4,
