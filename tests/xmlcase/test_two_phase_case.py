@@ -208,3 +208,62 @@ def test_vtk_preview_shows_phase(tmp_path):
     out = write_outputs(res, tmp_path / "o", save={"vtkall"})
     np.testing.assert_array_equal(meshio.read(out["vtk_all"]).point_data["Phase"],
                                   res.pset.phase)
+
+
+# DualSPHysics 4.0 LiquidGas vocabulary (shared/reference/dualsphysics.md s. 6): per-phase
+# properties linked to fluid mks, FlowType 2, MPCoefficient for the gas cohesion.
+LIQUID_GAS = """
+<properties>
+  <links><link mkfluid="0" property="water" /><link mkfluid="1" property="air" />
+         <link mkbound="0" property="steel" /></links>
+  <property name="water"><rhop0 value="1000" /><gamma value="7" /><cs0 value="24.14" />
+    <phasetype value="0" /></property>
+  <property name="air" rhop0="1.18" gamma="1.4" cs0="343.28" phasetype="1" />
+  <property name="steel" />
+</properties>
+"""
+
+
+def test_liquid_gas_properties_give_the_gas_its_own_sound_speed(tmp_path):
+    case = load_case(tank(tmp_path, phases=LIQUID_GAS,
+                          params='<parameter key="FlowType" value="2" />'
+                          '<parameter key="MPCoefficient" value="0.5" />'))
+    (air,) = case.phases.air
+    assert air.mkfluid == 1 and air.rhop0 == 1.18 and air.gamma == 1.4
+    assert air.speedsound == 343.28 and not air.speedsound_auto
+    res = generate(case)
+    (air,) = res.case.phases.air
+    assert air.b == pytest.approx(343.28**2 * 1.18 / 1.4)  # B = cs0^2 rho0 / gamma
+    # DualSPHysics' gas cohesion p -= a rho^2, a = 1.5 MPCoefficient h g rho0_w / rho0_gas
+    h = res.case.constants.h
+    assert res.case.phases.beta == pytest.approx(1.5 * 0.5 * h * 9.81 * 1000.0 / 1.18)
+    assert np.count_nonzero(res.pset.phase == PhaseKind.AIR) == 19 * 9
+
+
+def test_liquid_gas_resolved_case_keeps_the_cohesion(tmp_path):
+    xml = tank(tmp_path, phases=LIQUID_GAS, params='<parameter key="FlowType" value="2" />'
+               '<parameter key="MPCoefficient" value="1" />')
+    res = generate(load_case(xml))
+    out = tmp_path / "out"
+    write_outputs(res, out)
+    back = load_case(next(out.glob("*.xml")))
+    assert back.phases.beta == pytest.approx(res.case.phases.beta) and back.phases.beta > 0
+    assert back.phases.air[0].speedsound == 343.28
+
+
+@pytest.mark.parametrize("props, msg", [
+    (LIQUID_GAS.replace('property="air"', 'property="aire"'), "aire"),
+    (LIQUID_GAS.replace('phasetype="1"', 'phasetype="3"'), "phasetype"),
+    (LIQUID_GAS.replace(' cs0="343.28"', ""), "cs0"),
+    (LIQUID_GAS + PHASES, "twice"),
+])
+def test_liquid_gas_properties_errors_name_the_problem(tmp_path, props, msg):
+    with pytest.raises(CaseError, match=msg):
+        load_case(tank(tmp_path, phases=props))
+
+
+def test_properties_without_a_gas_are_single_phase(tmp_path):
+    props = LIQUID_GAS.replace('<link mkfluid="1" property="air" />', "")
+    no_air = TANK.split("<fillair")[0]
+    case = load_case(tank(tmp_path, phases=props, commands=no_air))
+    assert case.phases is None
