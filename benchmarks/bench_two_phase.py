@@ -25,6 +25,7 @@ of the 3,200 water particles leave through the top). Runs to ``T = t sqrt(2 g / 
     .venv/bin/python benchmarks/bench_two_phase.py                     # dp 0.05, T = 6
     .venv/bin/python benchmarks/bench_two_phase.py --dp 0.1 --T 2      # quick look
     .venv/bin/python benchmarks/bench_two_phase.py --air-c0 300        # explicit air c0
+    .venv/bin/python benchmarks/bench_two_phase.py --air-c0 0          # B-matching air c0
     .venv/bin/python benchmarks/bench_two_phase.py --air-top lid       # closed tank
 """
 from __future__ import annotations
@@ -32,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import sys
 import tempfile
 import time
@@ -60,12 +60,11 @@ def build(folder: Path, dp: float, t_max: float, tout: float, tank_height: float
     if two_phase:
         sets += ["--set", f"air_chi={chi}", "--set", f"air_beta={beta}",
                  "--set", f"air_top={air_top}"]
+        if air_c0 is not None:
+            sets += ["--set", f"air_speedsound={air_c0}"]
     if stepsph(["render", "dambreak2d", "-o", str(folder / "def"), *sets]) != 0:
         raise SystemExit("render failed")
     (xml,) = (folder / "def").glob("*_Def.xml")
-    if two_phase and air_c0:
-        text = xml.read_text()
-        xml.write_text(re.sub(r'speedsound="auto"', f'speedsound="{air_c0!r}"', text))
     if gencase([str(xml), str(folder / "out")]) != 0:
         raise SystemExit("gencase failed")
     return folder / "out"
@@ -123,7 +122,7 @@ def main() -> None:
     ap.add_argument("--tout", type=float, default=0.01)
     ap.add_argument("--tank-height", type=float, default=4.0)
     ap.add_argument("--air-c0", type=float, default=None,
-                    help="air speed of sound [m/s] (default: auto, equal B)")
+                    help="air speed of sound [m/s] (default: the template's 343; 0: B-matching)")
     ap.add_argument("--chi", type=float, default=0.0, help="TwoPhaseChi [Pa] (template air_chi)")
     ap.add_argument("--beta", type=float, default=0.0,
                     help="TwoPhaseBeta (template air_beta)")
@@ -188,7 +187,8 @@ def main() -> None:
     ratio_ps = s1["particle_steps_per_s"] / s2["particle_steps_per_s"]
     print(f"cost ratio two-phase / single-phase: {ratio_wall:.1f}x wall time for the same "
           f"physical time ({s2['steps']} vs {s1['steps']} steps, {s2['particles']} vs "
-          f"{s1['particles']} particles); {ratio_ps:.2f}x per particle-step")
+          f"{s1['particles']} particles); {ratio_ps:.2f}x per particle-step; "
+          f"steps ratio {s2['steps'] / max(s1['steps'], 1):.2f} (criterion <= 4)")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,18 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 
 
+def _baseline_rss() -> int:
+    """Peak RSS of a fresh process that imports the solver and compiles nothing (bytes)."""
+    code = ("import resource, solver.run, solver.assemble; "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return int(res.stdout.strip())
+
+
+BASELINE_RSS = 0
+
+
 def prepare(template: str, dp: float, workdir: Path, extra: list[str]) -> Path:
     """Render ``template`` at ``dp`` and build it with gencase; return the gencase folder."""
     out = workdir / "out"
@@ -42,9 +54,14 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--set", action="append", default=[], help="template parameter k=v")
     p.add_argument("--workdir", default=None)
+    p.add_argument("--profile", type=int, default=30, metavar="STEPS",
+                   help="then time the step's stages over STEPS steps (0: skip)")
     args = p.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", str(max(args.threads, 1)))
     from solver.run import run_case
+
+    global BASELINE_RSS
+    BASELINE_RSS = _baseline_rss()
 
     workdir = Path(args.workdir or tempfile.mkdtemp(prefix=f"stepsph_{template}_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -63,7 +80,13 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
     print(f"particle-steps  {s['particle_steps_per_s'] / 1e6:.3f} M/s")
     print(f"peak RSS        {s['peak_rss_bytes'] / 2**20:.0f} MiB = "
           f"{s['peak_rss_bytes_per_particle']:.0f} B/particle "
-          f"(state arrays {s['state_bytes_per_particle']:.0f} B/particle)")
+          f"(state arrays {s['state_bytes_per_particle']:.0f} B/particle; above the "
+          f"{BASELINE_RSS / 2**20:.0f} MiB of a process that has only imported the solver: "
+          f"{max(s['peak_rss_bytes'] - BASELINE_RSS, 0) / s['particles']:.0f} B/particle)")
+    if args.profile > 0:
+        from stage_profile import report
+
+        report(out, args.profile)
     if after is not None:
         after(out, s)
     print(f"outputs in      {out}")
