@@ -103,8 +103,11 @@ def _settled_tank(tmp_path):
     # 20 water rows, 3 wall layers: measured worst row error 1.6 % of rho g H (a constant
     # 1.75 % offset above the interface's air pressure with 1 wall layer)
     dp, depth, height, length = 0.05, 1.0, 1.25, 0.6
+    # B-matching air (air_speedsound 0), the case these errors were measured on: with the
+    # air's own 343 m/s the thin air layer's rows shift between snapshots and the per-row
+    # average below is not defined
     out = _case(tmp_path, "stilltank", two_phase="true", dp=dp, length=length, depth=depth,
-                height=height, time_max=0.6, time_out=0.01, wall_layers=3)
+                height=height, time_max=0.6, time_out=0.01, wall_layers=3, air_speedsound=0)
     summary = run_case(out, progress=None, stream=None, threads=1)
     assert summary["status"] == "finished", summary["message"]
     return out, dp, depth, length, summary
