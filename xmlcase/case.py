@@ -24,7 +24,7 @@ from xmlcase.errors import CaseError
 from xmlcase.inout import InOut, parse_inout, validate_inout
 from xmlcase.parameters import Parameters, parse_parameters
 from xmlcase.phases import Phases, parse_phases, parse_resolved_phases
-from xmlcase.xmlread import Reader, parse_bytes, parse_file
+from xmlcase.xmlread import REPAIRED_ATTR, Reader, parse_bytes, parse_file
 
 Vec3 = tuple[float, float, float]
 
@@ -71,7 +71,7 @@ class InitialVelocity:
 class MkBlock:
     """One ``<execution><particles>`` block of a resolved case."""
 
-    kind: str  # "fixed" | "fluid"
+    kind: str  # "fixed" | "moving" | "floating" | "fluid" (GenCase's order in the file)
     mk: int  # global MK
     mkrel: int  # mkbound / mkfluid
     begin: int
@@ -105,6 +105,14 @@ class Case:
     inout: InOut | None = None
     #: air phases of a two-phase case (None when single-phase; :mod:`xmlcase.phases`)
     phases: Phases | None = None
+    #: mkbound values a ``<motion><objreal ref>`` moves: particles of type MOVING (2)
+    moving_mkbounds: frozenset[int] = frozenset()
+    #: mkbound values of ``<floatings><floating mkbound>``: particles of type FLOATING (4)
+    floating_mkbounds: frozenset[int] = frozenset()
+    #: blocks read and passed unchanged into the resolved XML without a stepsph model
+    #: (``motion``, ``floatings``, ``normals``, ``properties``, ``initials/<other>``,
+    #: ``inout`` by particles): the solver refuses or runs them, gencase only keeps them
+    passthrough: tuple[str, ...] = ()
 
     @property
     def resolved(self) -> bool:
@@ -156,6 +164,9 @@ def load_case(
     root = parse_file(path) if text is None else parse_bytes(text, path)
     ext = dict(variables or {})
     r = Reader(path, variables=dict(ext), external=frozenset(ext))
+    repaired = root.attrib.pop(REPAIRED_ATTR, None)
+    if repaired:
+        r.warn(root, f"read as GenCase reads it: {repaired}")
     if root.tag != "case":
         raise r.error(root, "root element is not <case>", expected="<case> as the root element")
     r.check_attrs(root, {"app", "date"})
@@ -167,10 +178,18 @@ def load_case(
 
     allowed_casedef = {"constantsdef", "mkconfig", "geometry", "initials", "predefinition",
                        "floatings", "motion", "normals", "properties", "phases"}
+    passthrough: list[str] = []
     for c in r.children(casedef, allowed_casedef):
-        if c.tag in ("floatings", "motion", "normals", "properties"):
-            raise r.error(c, f"<{c.tag}> is not supported by stepsph",
-                          expected="fixed boundaries and fluid only (remove the block)")
+        if c.tag in PASSTHROUGH_BLOCKS:
+            # read and written unchanged into the resolved XML; the solver decides what it runs
+            passthrough.append(c.tag)
+    moving = _motion_mkbounds(r, r.child(casedef, "motion"))
+    floating = _floating_mkbounds(r, r.child(casedef, "floatings"))
+    both = moving & floating
+    if both:
+        raise r.error(r.child(casedef, "floatings"),
+                      f"mkbound {min(both)} is both moved by <motion> and floating",
+                      expected="a floating body that no <motion><objreal ref> moves")
     for pre in [r.child(casedef, "predefinition")]:
         if pre is not None:
             for c in r.children(pre, {"newvar", "newvarcte", "setvar"}):
@@ -181,17 +200,23 @@ def load_case(
     mkconfig = _parse_mkconfig(r, r.child(casedef, "mkconfig"))
     geo_el = r.child(casedef, "geometry", required=True)
     assert geo_el is not None
-    geometry, commands = _parse_geometry(r, geo_el, dp)
+    geometry, commands = _parse_geometry(r, geo_el, dp, ctes_def)
     dim = 2 if geometry.pointmin[1] == geometry.pointmax[1] else 3
-    initials = _parse_initials(r, r.child(casedef, "initials"), mkconfig)
+    initials = _parse_initials(r, r.child(casedef, "initials"), mkconfig, passthrough)
 
-    allowed_exec = {"special", "parameters", "particles", "constants", "phases"}
+    allowed_exec = {"special", "parameters", "particles", "constants", "phases", "motion"}
     for _ in r.children(execution, allowed_exec):
         pass
     special = r.child(execution, "special")
     params = parse_parameters(r, r.child(execution, "parameters"), execution)
-    inout, zones_el = parse_inout(r, special, dim=dim, posy=geometry.pointmin[1],
-                                  fluidcount=mkconfig.fluidcount)
+    if _inout_by_particles(r, special):
+        passthrough.append("inout")
+        r.warn(special, "<inout> zones given as <particles mkfluid> are read and passed on "
+               "unchanged (stepsph's gencase builds line and box zones only)")
+        inout, zones_el = None, []
+    else:
+        inout, zones_el = parse_inout(r, special, dim=dim, posy=geometry.pointmin[1],
+                                      fluidcount=mkconfig.fluidcount)
     if inout is not None:
         sd = params.simulation_domain
         validate_inout(r, inout, zones_el, dp=geometry.dp, dim=dim, pointmin=geometry.pointmin,
@@ -232,6 +257,9 @@ def load_case(
         constants_def=ctes_def,
         inout=inout,
         phases=phases,
+        moving_mkbounds=frozenset(moving),
+        floating_mkbounds=frozenset(floating),
+        passthrough=tuple(passthrough),
     )
 
 
@@ -293,8 +321,28 @@ def _parse_mkconfig(r: Reader, el: etree._Element | None) -> MkConfig:
     return MkConfig(bc, fc)
 
 
+def predefined_variables(geometry: Geometry, ctes: Constants) -> dict[str, float]:
+    """GenCase's predefined expression variables (its ``List of available variables``):
+    ``Dp``, ``Gravity_x/y/z``, ``Rhop0``, ``PosMin_x/y/z``, ``PosMax_x/y/z``, ``Data2D``,
+    ``Data2DPosy``, ``H``, ``MassBound``, ``MassFluid``."""
+    dp = geometry.dp
+    pmin, pmax = geometry.pointmin, geometry.pointmax
+    dim = 2 if pmin[1] == pmax[1] else 3
+    out = {"Dp": dp, "Rhop0": ctes.rhop0, "Data2D": float(dim == 2),
+           "Data2DPosy": pmin[1] if dim == 2 else 0.0}
+    for i, a in enumerate("xyz"):
+        out[f"Gravity_{a}"] = ctes.gravity[i]
+        out[f"PosMin_{a}"] = pmin[i]
+        out[f"PosMax_{a}"] = pmax[i]
+    resolved = _ctes.resolve(ctes, dp=dp, dim=dim, fluid_zmin=None, fluid_zmax=None)
+    out["H"] = float(resolved.h)  # type: ignore[arg-type]
+    out["MassBound"] = float(resolved.massbound)  # type: ignore[arg-type]
+    out["MassFluid"] = float(resolved.massfluid)  # type: ignore[arg-type]
+    return out
+
+
 def _parse_geometry(
-    r: Reader, el: etree._Element, dp_override: float | None
+    r: Reader, el: etree._Element, dp_override: float | None, ctes: Constants
 ) -> tuple[Geometry, list[Command]]:
     r.check_attrs(el, set())
     for _ in r.children(el, {"definition", "commands", "predefinition"}):
@@ -313,6 +361,7 @@ def _parse_geometry(
             raise CaseError(f"-dp:{dp_override} must be > 0", file=r.file, element="definition",
                             expected="a positive spacing")
         dp = float(dp_override)
+    r.variables.setdefault("Dp", dp)  # GenCase: pointmin/pointmax may use Dp
     pts: dict[str, Vec3] = {}
     for c in r.children(d, {"pointref", "pointmin", "pointmax"}):
         r.check_attrs(c, {"x", "y", "z"})
@@ -334,6 +383,9 @@ def _parse_geometry(
         raise r.error(d, f"the drawing box holds {nodes:,} lattice nodes at dp={dp:g}",
                       expected=f"at most {MAX_NODES:,} (shrink pointmin/pointmax or raise dp)")
     geometry = Geometry(dp=dp, pointmin=pmin, pointmax=pmax, pointref=pts.get("pointref"))
+    for name, value in predefined_variables(geometry, ctes).items():
+        if name not in r.variables:  # a user variable of the same name wins
+            r.variables[name] = value
     cmds_el = r.child(el, "commands", required=True)
     assert cmds_el is not None
     lists: dict[str, etree._Element] = {}
@@ -348,13 +400,91 @@ def _parse_geometry(
     return geometry, parse_commands(r, main, lists)
 
 
+#: ``<casedef>`` blocks that place no particles: read, kept unchanged in the resolved XML
+PASSTHROUGH_BLOCKS = ("motion", "floatings", "normals", "properties")
+
+
+def parse_mk_list(r: Reader, el: etree._Element, attr: str) -> set[int]:
+    """An mk list as GenCase writes it: ``3``, ``1,4`` or ``2-5`` (ranges inclusive)."""
+    text = (el.get(attr) or "").strip()
+    out: set[int] = set()
+    for part in text.replace(" ", "").split(","):
+        lo, sep, hi = part.partition("-")
+        try:
+            a = int(r.parse_float(el, attr, lo))
+            b = int(r.parse_float(el, attr, hi)) if sep else a
+        except CaseError:
+            raise r.error(el, f"{attr}={text!r} is not an mk list", attr=attr,
+                          expected="an mk, a list 1,4 or a range 2-5") from None
+        if a < 0 or b < a or b - a > 65535:
+            raise r.error(el, f"{attr}={text!r} is not an mk list", attr=attr,
+                          expected="non-negative mk values, ranges low-high")
+        out.update(range(a, b + 1))
+    return out
+
+
+def _mk_refs(r: Reader, elements: list[etree._Element], attr: str, what: str) -> set[int]:
+    """The union of the mk lists in ``attr`` of ``elements`` (each must have it)."""
+    out: set[int] = set()
+    for el in elements:
+        if el.get(attr) is None:
+            raise r.error(el, f"<{el.tag}> without {attr}", attr=attr,
+                          expected=f'{attr}="<mkbound of the {what}>"')
+        out |= parse_mk_list(r, el, attr)
+    return out
+
+
+def _motion_mkbounds(r: Reader, el: etree._Element | None) -> set[int]:
+    """mkbound values moved by ``<motion>``: the ``ref`` of every active ``<objreal>``.
+
+    Only this is read here; the motion itself is :mod:`xmlcase.motion`'s.
+    """
+    if el is None:
+        return set()
+    objs = [o for o in el.iter("objreal")
+            if all(r.is_active(a) for a in [o, *o.iterancestors()]
+                   if a is not el and isinstance(a.tag, str))]
+    return _mk_refs(r, objs, "ref", "moved boundary")
+
+
+def _floating_mkbounds(r: Reader, el: etree._Element | None) -> set[int]:
+    """mkbound values of the floating bodies of ``<floatings>``."""
+    if el is None:
+        return set()
+    return _mk_refs(r, [f for f in r.children(el) if f.tag == "floating"], "mkbound",
+                    "floating body")
+
+
+def _inout_by_particles(r: Reader, special: etree._Element | None) -> bool:
+    """True when an inlet zone is given as ``<zone2d/3d><particles mkfluid>`` (GenCase turns
+    drawn fluid into the zone's buffer; stepsph passes such an ``<inout>`` on unchanged)."""
+    if special is None:
+        return False
+    inout = r.child(special, "inout")
+    if inout is None:
+        return False
+    for zone in r.children(inout):
+        for z in zone:
+            if isinstance(z.tag, str) and z.tag in ("zone2d", "zone3d") and r.is_active(z):
+                if any(isinstance(c.tag, str) and c.tag == "particles" and r.is_active(c)
+                       for c in z):
+                    return True
+    return False
+
+
 def _parse_initials(
-    r: Reader, el: etree._Element | None, mkconfig: MkConfig
+    r: Reader, el: etree._Element | None, mkconfig: MkConfig, passthrough: list[str]
 ) -> tuple[InitialVelocity, ...]:
     if el is None:
         return ()
     out = []
-    for c in r.children(el, {"velocity"}):
+    for c in r.children(el):
+        if c.tag != "velocity":
+            # moverandom, densitydepth, boundnormal_*: kept unchanged in the resolved XML
+            passthrough.append(f"initials/{c.tag}")
+            r.warn(c, f"<initials><{c.tag}> is passed on unchanged (gencase applies only "
+                   "<velocity>)")
+            continue
         r.check_attrs(c, {"mkfluid", "x", "y", "z"})
         mk = r.get_int(c, "mkfluid", required=True, minimum=0, maximum=mkconfig.fluidcount - 1)
         assert mk is not None
@@ -385,12 +515,11 @@ def _parse_resolved_constants(r: Reader, el: etree._Element, ctes: Constants) ->
 
 def _parse_particles(r: Reader, el: etree._Element) -> tuple[MkBlock, ...]:
     out = []
-    for c in r.children(el, {"fixed", "fluid", "moving", "floating"}):
-        if c.tag not in ("fixed", "fluid"):
-            raise r.error(c, f"<{c.tag}> particles are not supported by stepsph")
+    for c in r.children(el, {"fixed", "fluid", "moving", "floating", "_summary"}):
         rel = "mkfluid" if c.tag == "fluid" else "mkbound"
         r.check_attrs(c, {rel, "mk", "begin", "count", "property"}
-                      | ({"inoutzone"} if c.tag == "fluid" else set()))
+                      | ({"inoutzone"} if c.tag == "fluid" else set())
+                      | ({"refmotion"} if c.tag == "moving" else set()))
         out.append(MkBlock(
             kind=c.tag,
             mk=r.get_int(c, "mk", required=True, minimum=0),  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from lxml import etree
 
-from xmlcase.errors import nearest
+from xmlcase.errors import CaseError, nearest
 from xmlcase.xmlread import Reader
 
 Vec3 = tuple[float, float, float]
@@ -55,20 +55,72 @@ class SetDrawMode(Command):
 
 @dataclass(frozen=True)
 class Transform(Command):
-    """``move``, ``rotate``, ``scale``, ``matrixreset``, ``matrixstack push|pop``."""
+    """``move``, ``rotate``, ``rotateline``, ``scale``, ``matrixreset``, ``matrixstack
+    push|pop``, ``matrixsave``/``matrixload`` (one saved matrix)."""
 
-    op: str  # "move" | "rotate" | "scale" | "reset" | "push" | "pop"
+    op: str  # "move" | "rotate" | "scale" | "reset" | "push" | "pop" | "save" | "load"
     vec: Vec3 = (0.0, 0.0, 0.0)
     angle: float = 0.0
+    #: a point of the rotation axis (``rotateline``); the origin for ``rotate``
+    center: Vec3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class DrawBox(Command):
-    """``drawbox``: box from ``point`` with ``size``; ``faces`` empty means solid."""
+    """``drawbox``: box from ``point`` with ``size``; ``faces`` empty means solid.
+
+    ``layers`` (``<layers vdp="0,1,2"/>``): the box is drawn once per value v, grown by v dp on
+    every side (v = 0 is the box itself); an empty ``vdp`` draws it once.
+    """
 
     point: Vec3
     size: Vec3
     faces: frozenset[str]
+    layers: tuple[float, ...] = (0.0,)
+
+
+@dataclass(frozen=True)
+class DrawSphere(Command):
+    """``drawsphere radius``: a ball (full/solid) or its surface layer (face)."""
+
+    center: Vec3
+    radius: float
+
+
+@dataclass(frozen=True)
+class DrawCylinder(Command):
+    """``drawcylinder radius`` between two points; ``faces`` not masked of
+    ``{"bottom", "top", "side"}`` (drawn as faces when any is masked or in face mode)."""
+
+    p1: Vec3
+    p2: Vec3
+    radius: float
+    faces: frozenset[str]
+
+
+@dataclass(frozen=True)
+class Redraw(Command):
+    """``redraw``/``redrawbox``/``redrawnear``/``redrawnearbox``: nodes already drawn take the
+    current kind and mk.
+
+    ``target`` (kind, mk or None) selects the nodes (``redraw mkfluid=`` / ``targettp`` and
+    ``targetmk``; kind None means every node, void included); ``box`` (point, size) limits them;
+    ``near`` (times, kind, mk or None) keeps only target nodes next to a border node
+    (26-neighbourhood), grown ``times`` times through the nodes just redrawn.
+    """
+
+    target: tuple[str | None, int | None]
+    box: tuple[Vec3, Vec3] | None
+    near: tuple[int, str, int | None] | None
+
+
+@dataclass(frozen=True)
+class SetActive(Command):
+    """``setactive drawpoints drawshapes`` (``None`` leaves a flag); ``resetdraw`` sets both
+    back to true. With drawpoints false a drawing only records its shape (mDBC normals)."""
+
+    drawpoints: bool | None
+    drawshapes: bool | None
 
 
 @dataclass(frozen=True)
@@ -96,9 +148,11 @@ class DrawPoints(Command):
 class DrawPrism(Command):
     """``drawprism``: base polygon (first half of the points) and top (second half).
 
-    Supported when the top is the base translated (a right or oblique prism); ``mask`` lists
-    faces not drawn, in stepsph's numbering: ``1`` base, ``2`` top, ``3 + k`` the side swept by
-    base edge ``k -> k+1``. A masked prism is drawn as its remaining faces, never solid.
+    Supported when the top is the base translated (a right or oblique prism); ``mask`` holds the
+    faces not drawn: ``1`` base, ``2`` top, ``3 + k`` the side swept by base edge ``k -> k+1``
+    (in the file a single number is GenCase's bit mask, bit ``f - 1`` for face ``f``, so
+    ``mask="0"`` hides nothing and ``"3"`` base and top; a ``|`` list names face numbers). A
+    masked prism is drawn as its remaining faces, an unmasked one solid.
     """
 
     points: tuple[Vec3, ...]
@@ -143,18 +197,30 @@ SUPPORTED = (
     "setmkfluid", "setmkbound", "setmkvoid", "setdrawmode", "setshapemode", "move", "rotate",
     "scale", "matrixreset", "matrixstack", "drawbox", "drawpolygon", "drawline", "drawlines",
     "drawpoint", "drawpoints", "drawprism", "drawextrude", "fillbox", "fillpoint", "shapeout",
-    "runlist", "newvar", "newvarcte", "setvar", "fillair",
+    "runlist", "newvar", "newvarcte", "setvar", "fillair", "rotateline", "matrixsave",
+    "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
+    "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint",
+    *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert",
+      "setboxlimitmode", "setmknextbound", "setmknextauto", "dpctessave", "varssave",
+      "varsload"),
 )
+#: GenCase commands that change no particle: read and skipped (``cellsout``/``printf`` write
+#: debug output; ``setnormalinvert``, ``setfrdrawmode`` act on shapes for mDBC normals;
+#: ``setboxlimitmode``, ``setmknextbound``/``setmknextauto`` change how later commands pick mks
+#: and box limits in ways stepsph does not model: these warn).
+NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setfrdrawmode",
+                          "setnormalinvert", "dpctessave", "varssave", "varsload"})
+WARN_IGNORED = frozenset({"setboxlimitmode", "setmknextbound", "setmknextauto"})
 #: GenCase commands recognised but refused (not implemented by stepsph's gencase).
 REFUSED = (
-    "setpattern", "setfrdrawmode", "setnormalinvert", "rotateline", "rotateadv", "matrixsave",
-    "matrixload", "statesave", "stateload", "drawtriangle", "drawquadri", "drawtrianglesstrip",
-    "drawtrianglesfan", "drawtriangles", "drawfigure", "drawpyramid", "drawbeach",
-    "drawsphere", "drawellipsoid", "drawcylinder", "drawwave", "drawfilestl", "drawfileply",
-    "drawfilevtk", "drawfilevtm", "drawfilecsv", "drawbathymetry", "fillfigure", "fillprism",
-    "fillvoidpoint", "redraw", "redrawbox", "redrawnear", "redrawnearbox", "clipdomain",
-    "clipplane", "clipbox", "cellsout", "pointsmkout", "printf", "abort", "newvarstr",
+    "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
+    "drawtrianglesstrip", "drawtrianglesfan", "drawtriangles", "drawfigure", "drawpyramid",
+    "drawbeach", "drawellipsoid", "drawwave", "drawfilestl", "drawfileply", "drawfilevtk",
+    "drawfilevtm", "drawfilecsv", "drawbathymetry", "fillfigure", "fillprism", "clipdomain",
+    "clipplane", "clipbox", "abort", "newvarstr",
 )
+#: Attributes GenCase ignores on every command (names for the user, comments, mDBC hints)
+IGNORED_COMMAND_ATTRS = frozenset({"objname", "name", "cmt", "normallayers"})
 
 
 def _points(r: Reader, el: etree._Element, minimum: int) -> tuple[Vec3, ...]:
@@ -171,8 +237,59 @@ def _points(r: Reader, el: etree._Element, minimum: int) -> tuple[Vec3, ...]:
     return tuple(pts)
 
 
-def _box_extent(r: Reader, el: etree._Element) -> tuple[Vec3, Vec3]:
-    """``<point>`` plus ``<size>`` or ``<endpoint>`` -> (point, size)."""
+def _layers(r: Reader, el: etree._Element) -> tuple[float, ...]:
+    """``<layers vdp="0,1,2"/>``: the offsets in dp (``v*`` read as ``v``); empty -> (0,)."""
+    lay = r.child(el, "layers")
+    if lay is None:
+        return (0.0,)
+    r.check_attrs(lay, {"vdp"})
+    text = (lay.get("vdp") or "").strip()
+    out = []
+    for part in text.split(","):
+        part = part.strip().rstrip("*").strip()
+        if part:
+            out.append(r.parse_float(lay, "vdp", part))
+    if len(out) > 1000:
+        raise r.error(lay, "more than 1000 layers", expected="a short list of offsets in dp")
+    return tuple(out) or (0.0,)
+
+
+def _kind_mk(r: Reader, el: etree._Element, tp_attr: str, mk_attr: str
+             ) -> tuple[str | None, int | None]:
+    """(kind, mk) of ``targettp``/``targetmk`` style attributes (None when absent)."""
+    tp = el.get(tp_attr)
+    kind = None
+    if tp is not None:
+        kind = tp.strip().lower()
+        if kind not in ("void", "bound", "fluid"):
+            raise r.error(el, f"{tp_attr}={tp!r} is not a particle type", attr=tp_attr,
+                          expected="void, bound or fluid",
+                          suggestion=nearest(kind, ["void", "bound", "fluid"]))
+    return kind, r.get_int(el, mk_attr, minimum=0)
+
+
+def _face_mask(r: Reader, el: etree._Element, names: tuple) -> frozenset:
+    """Faces of ``names`` left after ``mask``: a single number is a bit mask (bit k hides face
+    k + 1, ``mask="0"`` hides nothing); a ``|`` list names the faces by number (1-based)."""
+    text = (el.get("mask") or "").strip()
+    if not text:
+        return frozenset(names)
+    try:
+        if "|" in text:
+            hidden = {int(t) - 1 for t in text.split("|") if t.strip()}
+        else:
+            bits = int(r.parse_float(el, "mask", text))
+            hidden = {k for k in range(len(names)) if bits >> k & 1}
+    except (ValueError, CaseError):
+        raise r.error(el, f"mask={text!r} is not a face mask", attr="mask",
+                      expected="a bit mask like 3 or face numbers like '1 | 3'") from None
+    return frozenset(n for k, n in enumerate(names) if k not in hidden)
+
+
+def _box_extent(r: Reader, el: etree._Element, *, negative: bool = False
+                ) -> tuple[Vec3, Vec3]:
+    """``<point>`` plus ``<size>`` or ``<endpoint>`` -> (point, size); with ``negative`` a
+    negative size (GenCase's drawbox) spans from ``point + size`` to ``point``."""
     p = r.child(el, "point", required=True)
     assert p is not None
     r.check_attrs(p, {"x", "y", "z"})
@@ -192,10 +309,47 @@ def _box_extent(r: Reader, el: etree._Element) -> tuple[Vec3, Vec3]:
         end = r.get_xyz(e)
         size = (end[0] - point[0], end[1] - point[1], end[2] - point[2])
         node = e
-    if any(v < 0 for v in size):
+    if negative:
+        point = tuple(min(p, p + d) for p, d in zip(point, size, strict=True))  # type: ignore
+        size = tuple(abs(d) for d in size)  # type: ignore[assignment]
+    elif any(v < 0 for v in size):
         raise r.error(node, f"negative box size {size}", expected="size components >= 0 "
                       "(endpoint >= point)")
     return point, size
+
+
+def _points_of(r: Reader, el: etree._Element, count: int) -> tuple[Vec3, ...]:
+    """The first ``count`` ``<point>`` children of ``el`` (other children were checked)."""
+    pts = []
+    for c in r.children(el):
+        if c.tag == "point":
+            r.check_attrs(c, {"x", "y", "z"})
+            pts.append(r.get_xyz(c))
+    if len(pts) != count:
+        raise r.error(el, f"<{el.tag}> has {len(pts)} point(s)",
+                      expected=f"{count} <point x y z/>")
+    return tuple(pts)
+
+
+def _boxfill_tokens(r: Reader, bf: etree._Element) -> list[str]:
+    """``<boxfill>`` words; GenCase's bit expressions ``all^top`` (all but top) and
+    ``bottom|top`` are read the same way (``^`` removes the faces after it)."""
+    text = (bf.text or "").strip().lower()
+    minus: list[str] = []
+    if "^" in text:
+        text, *rest = text.split("^")
+        minus = [t.strip() for part in rest for t in part.split("|") if t.strip()]
+    plus = [t.strip() for t in text.split("|") if t.strip()]
+    if minus:
+        for t in minus:
+            if t not in BOX_FACES:
+                raise r.error(bf, f"unknown boxfill {t!r}", expected=" | ".join(BOX_FACES),
+                              suggestion=nearest(t, BOX_FACES))
+        faces = set(BOX_FACES) if "all" in plus else set(plus)
+        plus = sorted(faces - set(minus))
+        if not plus:
+            raise r.error(bf, "boxfill removes every face", expected="at least one face")
+    return plus
 
 
 def _fill_modes(r: Reader, el: etree._Element) -> frozenset[str]:
@@ -230,8 +384,13 @@ def parse_commands(
                           suggestion=nearest(tag, [*SUPPORTED, *REFUSED]))
         if tag in ("newvar", "newvarcte", "setvar"):
             r.define_variables(c)
+        elif tag in NO_PARTICLES:
+            continue
+        elif tag in WARN_IGNORED:
+            r.warn(c, f"<{tag}> is read and ignored by stepsph gencase (particles are placed "
+                   "as without it)")
         elif tag in ("setmkfluid", "setmkbound"):
-            r.check_attrs(c, {"mk"})
+            r.check_attrs(c, {"mk", "name"})
             out.append(SetMk(line, tag[5:], r.get_int(c, "mk", required=True, minimum=0)))
         elif tag == "setmkvoid":
             r.check_attrs(c, set())
@@ -257,6 +416,69 @@ def parse_commands(
             if vec == (0.0, 0.0, 0.0):
                 raise r.error(c, "rotation axis is zero", expected="an axis x y z")
             out.append(Transform(line, "rotate", vec, r.get_float(c, "ang", required=True)))
+        elif tag == "rotateline":
+            r.check_attrs(c, {"ang"})
+            pts = _points(r, c, 2)
+            if len(pts) != 2:
+                raise r.error(c, "rotateline needs exactly 2 points", expected="<point> x2")
+            axis = tuple(b - a for a, b in zip(pts[0], pts[1], strict=True))
+            if axis == (0.0, 0.0, 0.0):
+                raise r.error(c, "rotateline points coincide", expected="two distinct points")
+            out.append(Transform(line, "rotate", axis, r.get_float(c, "ang", required=True),
+                                 center=pts[0]))
+        elif tag in ("matrixsave", "matrixload"):
+            r.check_attrs(c, set())
+            out.append(Transform(line, tag[6:]))
+        elif tag == "setactive":
+            r.check_attrs(c, {"drawpoints", "drawshapes", "vtkout"})
+            out.append(SetActive(line, *(None if c.get(a) is None else r.get_bool(c, a)
+                                         for a in ("drawpoints", "drawshapes"))))
+        elif tag == "resetdraw":
+            r.check_attrs(c, set())
+            out.append(SetActive(line, True, True))
+        elif tag == "drawsphere":
+            r.check_attrs(c, {"radius"})
+            for _ in r.children(c, {"point", "layers"}):
+                pass
+            pts = _points_of(r, c, 1)
+            rad = r.get_float(c, "radius", required=True, positive=True)
+            for v in _layers(r, c):
+                out.append(DrawSphere(line, pts[0], rad + v * r.variables.get("Dp", 0.0)))
+        elif tag == "drawcylinder":
+            r.check_attrs(c, {"radius", "mask"})
+            for _ in r.children(c, {"point", "layers"}):
+                pass
+            pts = _points_of(r, c, 2)
+            rad = r.get_float(c, "radius", required=True, positive=True)
+            faces = _face_mask(r, c, ("bottom", "top", "side"))
+            for v in _layers(r, c):
+                out.append(DrawCylinder(line, pts[0], pts[1],
+                                        rad + v * r.variables.get("Dp", 0.0), faces))
+        elif tag in ("redraw", "redrawbox"):
+            r.check_attrs(c, {"mkfluid", "mkbound"})
+            if c.get("mkfluid") is not None and c.get("mkbound") is not None:
+                raise r.error(c, f"<{tag}> with both mkfluid and mkbound",
+                              expected="one of mkfluid or mkbound")
+            kind = "fluid" if c.get("mkfluid") is not None else (
+                "bound" if c.get("mkbound") is not None else None)
+            mk = r.get_int(c, f"mk{kind}", minimum=0) if kind else None
+            for _ in r.children(c, {"point", "size", "endpoint"}):
+                pass
+            box = _box_extent(r, c, negative=True) if tag == "redrawbox" else None
+            out.append(Redraw(line, (kind, mk), box, None))
+        elif tag in ("redrawnear", "redrawnearbox"):
+            r.check_attrs(c, {"times", "targettp", "targetmk", "bordertp", "bordermk"})
+            for sub in r.children(c, {"point", "size", "endpoint", "dirfilter"}):
+                if sub.tag == "dirfilter" and (sub.text or "").strip().lower() != "all":
+                    r.warn(sub, "<dirfilter> other than 'all' is ignored by stepsph gencase")
+            target = _kind_mk(r, c, "targettp", "targetmk")
+            border = _kind_mk(r, c, "bordertp", "bordermk")
+            if target[0] is None or border[0] is None:
+                raise r.error(c, f"<{tag}> needs targettp and bordertp",
+                              expected='targettp="void|bound|fluid" bordertp="..."')
+            times = r.get_int(c, "times", 1, minimum=0, maximum=1000)
+            box = _box_extent(r, c, negative=True) if tag == "redrawnearbox" else None
+            out.append(Redraw(line, target, box, (times, border[0], border[1])))
         elif tag == "matrixreset":
             r.check_attrs(c, set())
             out.append(Transform(line, "reset"))
@@ -269,13 +491,10 @@ def parse_commands(
             out.append(Transform(line, mode))
         elif tag == "drawbox":
             r.check_attrs(c, set())
-            for sub in r.children(c, {"boxfill", "point", "size", "endpoint", "layers"}):
-                if sub.tag == "layers":
-                    raise r.error(sub, "<layers> in drawbox is not supported by stepsph gencase",
-                                  expected="draw each layer as its own drawbox")
+            for _ in r.children(c, {"boxfill", "point", "size", "endpoint", "layers"}):
+                pass
             bf = r.child(c, "boxfill")
-            tokens = ["solid"] if bf is None else [
-                t.strip().lower() for t in (bf.text or "").split("|") if t.strip()]
+            tokens = ["solid"] if bf is None else _boxfill_tokens(r, bf)
             if not tokens:
                 raise r.error(bf, "empty <boxfill>", expected="solid, all or faces "
                               + " | ".join(BOX_FACES))
@@ -294,8 +513,8 @@ def parse_commands(
             if "solid" in tokens and faces:
                 raise r.error(bf, "boxfill mixes solid with faces",
                               expected="solid alone, or a list of faces")
-            point, size = _box_extent(r, c)
-            out.append(DrawBox(line, point, size, frozenset(faces)))
+            point, size = _box_extent(r, c, negative=True)
+            out.append(DrawBox(line, point, size, frozenset(faces), _layers(r, c)))
         elif tag == "drawpolygon":
             r.check_attrs(c, set())
             out.append(DrawPolygon(line, _points(r, c, 3)))
@@ -315,13 +534,9 @@ def parse_commands(
             if len(pts) % 2:
                 raise r.error(c, f"drawprism has an odd number of points ({len(pts)})",
                               expected="base points followed by as many top points")
-            mask_txt = (c.get("mask") or "").replace("|", " ").split()
-            try:
-                mask = frozenset(int(t) for t in mask_txt)
-            except ValueError:
-                raise r.error(c, f"mask={c.get('mask')!r} is not a list of face numbers",
-                              attr="mask", expected="face numbers like '1 | 2'") from None
-            out.append(DrawPrism(line, pts, mask))
+            names = tuple(range(1, len(pts) // 2 + 3))  # 1 base, 2 top, 3 + k side k
+            mask = frozenset(names) - _face_mask(r, c, names)  # type: ignore[arg-type]
+            out.append(DrawPrism(line, pts, mask))  # type: ignore[arg-type]
         elif tag == "drawextrude":
             r.check_attrs(c, {"closed"})
             ex = r.child(c, "extrude", required=True)
@@ -333,13 +548,16 @@ def parse_commands(
                 if p.tag == "point":
                     r.check_attrs(p, {"x", "y", "z"})
                     pts.append(r.get_xyz(p))
-                elif p.tag == "layers":
-                    raise r.error(p, "<layers> in drawextrude is not supported")
+                elif p.tag == "layers" and _layers(r, c) != (0.0,):
+                    r.warn(p, "<layers> in drawextrude is read but only layer 0 is drawn")
             if len(pts) < 2:
                 raise r.error(c, "drawextrude needs at least 2 points", expected="<point> x2+")
             out.append(DrawExtrude(line, tuple(pts), vec, r.get_bool(c, "closed", False)))
-        elif tag in ("fillpoint", "fillbox"):
+        elif tag == "fillvoidpoint":
             r.check_attrs(c, {"x", "y", "z"})
+            out.append(Fill(line, r.get_xyz(c), frozenset({"void"}), None))
+        elif tag in ("fillpoint", "fillbox"):
+            r.check_attrs(c, {"x", "y", "z"} | ({"mkbound"} if tag == "fillbox" else set()))
             seed = r.get_xyz(c)
             allowed = {"modefill"} | ({"point", "size", "endpoint"} if tag == "fillbox" else set())
             for _ in r.children(c, allowed):
@@ -357,8 +575,8 @@ def parse_commands(
             out.append(FillAir(line, mk, box))
         elif tag == "shapeout":
             r.check_attrs(c, {"file", "reset"})
-            name = (c.get("file") or "").strip()
-            if not name or any(ch in name for ch in "/\\\0") or name.startswith("."):
+            name = (c.get("file") or "").strip()  # "": GenCase names the file for the case
+            if any(ch in name for ch in "/\\\0") or name.startswith("."):
                 raise r.error(c, f"shapeout file={name!r} is not a plain name", attr="file",
                               expected="a file name without folders")
             out.append(ShapeOut(line, name))

@@ -17,13 +17,17 @@ import numpy as np
 from xmlcase.commands import (
     Command,
     DrawBox,
+    DrawCylinder,
     DrawExtrude,
     DrawLine,
     DrawPoints,
     DrawPolygon,
     DrawPrism,
+    DrawSphere,
     Fill,
     FillAir,
+    Redraw,
+    SetActive,
     SetDrawMode,
     SetMk,
     ShapeOut,
@@ -73,6 +77,11 @@ class DrawState:
     shapes: dict[str, Shapes] = field(default_factory=dict)
     counts: list[tuple[int | None, str, int]] = field(default_factory=list)
     has_mk: bool = False
+    #: ``setactive drawpoints``: false while a drawing only describes shapes (mDBC normals)
+    drawpoints: bool = True
+    saved: np.ndarray | None = None  # matrixsave
+    #: notes for the user (a fill that reached the drawing box limits, ignored commands, ...)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _rotation(angle_deg: float, axis: tuple[float, float, float]) -> np.ndarray:
@@ -156,6 +165,11 @@ class Drawer:
         elif isinstance(cmd, ShapeOut):
             st.shapeout = cmd.file
             st.shapes.setdefault(cmd.file, Shapes())
+        elif isinstance(cmd, SetActive):
+            if cmd.drawpoints is not None:
+                st.drawpoints = cmd.drawpoints
+        elif not st.drawpoints:
+            return  # setactive drawpoints="false": the shape makes no particle
         else:
             if not st.has_mk:
                 raise DrawError(f"{type(cmd).__name__} before any setmkfluid/setmkbound/"
@@ -185,6 +199,12 @@ class Drawer:
                 self._extrude(cmd)
             elif isinstance(cmd, Fill):
                 self._fill(cmd)
+            elif isinstance(cmd, DrawSphere):
+                self._sphere(cmd)
+            elif isinstance(cmd, DrawCylinder):
+                self._cylinder(cmd)
+            elif isinstance(cmd, Redraw):
+                self._redraw(cmd)
             else:  # pragma: no cover - parse_commands only yields the types above
                 raise DrawError(f"unsupported command {cmd!r}")
 
@@ -197,7 +217,19 @@ class Drawer:
         elif cmd.op == "scale":
             st.matrix = st.matrix @ np.diag([*cmd.vec, 1.0])
         elif cmd.op == "rotate":
-            st.matrix = st.matrix @ _rotation(cmd.angle, cmd.vec)
+            rot = _rotation(cmd.angle, cmd.vec)
+            if cmd.center != (0.0, 0.0, 0.0):  # rotateline: about an axis through center
+                t, back = np.eye(4), np.eye(4)
+                t[:3, 3] = cmd.center
+                back[:3, 3] = [-v for v in cmd.center]
+                rot = t @ rot @ back
+            st.matrix = st.matrix @ rot
+        elif cmd.op == "save":
+            st.saved = st.matrix.copy()
+        elif cmd.op == "load":
+            if st.saved is None:
+                raise DrawError("matrixload without a matrixsave before it")
+            st.matrix = st.saved.copy()
         elif cmd.op == "reset":
             st.matrix = np.eye(4)
         elif cmd.op == "push":
@@ -219,9 +251,15 @@ class Drawer:
 
     # -- primitives --------------------------------------------------------------------------
     def _box(self, cmd: DrawBox) -> None:
+        for v in cmd.layers:
+            self._box_layer(cmd, v * self.lat.dp)
+
+    def _box_layer(self, cmd: DrawBox, grow: float) -> None:
         st, lat = self.st, self.lat
-        p0 = np.asarray(cmd.point, dtype=np.float64)
-        size = np.asarray(cmd.size, dtype=np.float64)
+        p0 = np.asarray(cmd.point, dtype=np.float64) - grow
+        size = np.asarray(cmd.size, dtype=np.float64) + 2 * grow
+        if np.any(size < 0):
+            return  # a negative layer larger than the box: nothing left to draw
         corners_local = np.array([[p0[0] + size[0] * (c >> 0 & 1), p0[1] + size[1] * (c >> 1 & 1),
                                    p0[2] + size[2] * (c >> 2 & 1)] for c in range(8)])
         corners = _apply(st.matrix, corners_local)
@@ -249,7 +287,7 @@ class Drawer:
             solid = False
         if _is_axis_aligned(st.matrix):
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            ranges = [lat.index_range(ax, lo[ax], hi[ax]) for ax in range(3)]
+            ranges = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
@@ -291,6 +329,96 @@ class Drawer:
                 ok &= (q[:, a] >= lo_l[a] - tol[a]) & (q[:, a] <= hi_l[a] + tol[a])
             mask |= ok
         self.lat.assign_mask(block, mask.reshape(shape), st.state, st.mk)
+
+    def _sphere(self, cmd: DrawSphere) -> None:
+        """Ball: nodes with ``|p - c| <= r``; face mode: the layer ``r - dp/2 <= |p - c| <
+        r + dp/2``."""
+        lat = self.lat
+        c = _apply(self.st.matrix, [cmd.center])[0]
+        scale = float(np.cbrt(abs(np.linalg.det(self.st.matrix[:3, :3]))))
+        rad = cmd.radius * scale
+        self._check_inside(np.stack([c - rad, c + rad]), "drawsphere")
+        block = lat.bbox_block(np.stack([c - rad, c + rad]), 0.5 * lat.dp)
+        if block is None:
+            return
+        p = lat.block_points(block)
+        d = np.linalg.norm(p - c, axis=-1)
+        half = 0.5 * lat.dp
+        if self.st.mode == "face":
+            mask = (d >= rad - half * (1 + TOL)) & (d < rad + half * (1 - TOL))
+        else:
+            mask = d <= rad + TOL * lat.dp
+        lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _cylinder(self, cmd: DrawCylinder) -> None:
+        """Solid cylinder (full/solid, nothing masked) or its faces: the side layer within dp/2
+        of the radius, caps one layer thick at each end."""
+        lat = self.lat
+        p1, p2 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        axis = p2 - p1
+        length = float(np.linalg.norm(axis))
+        if length == 0:
+            raise DrawError("drawcylinder: the two points coincide")
+        ea = axis / length
+        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
+        rad = cmd.radius * scale
+        ends = np.stack([p1 - rad, p1 + rad, p2 - rad, p2 + rad])
+        self._check_inside(ends, "drawcylinder")
+        half = 0.5 * lat.dp
+        block = lat.bbox_block(ends, half)
+        if block is None:
+            return
+        q = lat.block_points(block) - p1
+        t = q @ ea
+        radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
+        tol = TOL * lat.dp
+        solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
+        if solid:
+            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + tol)
+        else:
+            mask = np.zeros(t.shape, dtype=bool)
+            if "side" in cmd.faces:
+                mask |= ((t >= -tol) & (t <= length + tol) & (radial >= rad - half * (1 + TOL))
+                         & (radial < rad + half * (1 - TOL)))
+            for face, t0 in (("bottom", 0.0), ("top", length)):
+                if face in cmd.faces:
+                    mask |= ((t - t0 >= -half * (1 + TOL)) & (t - t0 < half * (1 - TOL))
+                             & (radial <= rad + tol))
+        lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _redraw(self, cmd: Redraw) -> None:
+        """Nodes already drawn (of the target kind/mk, in the box, next to the border) take
+        the current kind and mk."""
+        lat = self.lat
+        region = (slice(0, lat.shape[0]), slice(0, lat.shape[1]), slice(0, lat.shape[2]))
+        if cmd.box is not None:
+            p0 = np.asarray(cmd.box[0], dtype=np.float64)
+            corners = _apply(self.st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+            region = tuple(slice(*lat.nearest_range(ax, lo[ax], hi[ax])) for ax in range(3))
+        kind, mk = cmd.target
+        sub_s, sub_m = lat.state[region], lat.mk[region]
+        # no type given: every node, void included (GenCase's <redraw/> paints the whole box)
+        target = np.ones(sub_s.shape, dtype=bool) if kind is None else sub_s == _STATE[kind]
+        if mk is not None:
+            target &= sub_m == mk
+        if cmd.near is None:
+            lat.assign_mask(region, target, self.st.state, self.st.mk)
+            return
+        from scipy import ndimage  # imported here: only redrawnear needs it
+
+        times, bkind, bmk = cmd.near
+        border = sub_s == _STATE[bkind]
+        if bmk is not None:
+            border &= sub_m == bmk
+        struct = ndimage.generate_binary_structure(3, 3)
+        for _ in range(times):
+            grow = ndimage.binary_dilation(border, structure=struct) & target
+            if not grow.any():
+                break
+            lat.assign_mask(region, grow, self.st.state, self.st.mk)
+            target &= ~grow
+            border |= grow
 
     def _polygon(self, cmd: DrawPolygon) -> None:
         pts = _apply(self.st.matrix, cmd.points)
@@ -382,7 +510,7 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.index_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            region = tuple(slice(*lat.exact_range(ax, lo[ax], hi[ax])) for ax in range(3))
             if not all(region[ax].start <= sidx[ax] < region[ax].stop for ax in range(3)):
                 raise DrawError("fillbox seed point is outside the fill box")
         codes = [_STATE[m] for m in cmd.modes]
@@ -396,3 +524,11 @@ class Drawer:
         labels, _ = ndimage.label(passable, structure=ndimage.generate_binary_structure(3, 1))
         mask = labels == labels[local_seed]
         lat.assign_mask(region, mask, st.state, st.mk)
+        if cmd.box is None:
+            axes = [0, 2] if lat.dim == 2 else [0, 1, 2]
+            hit = [f"{'xyz'[ax]}{'min' if end == 0 else 'max'}" for ax in axes
+                   for end in (0, -1) if np.take(mask, end, axis=ax).any()]
+            if hit:
+                st.warnings.append(
+                    f"line {cmd.line}: the fill from {tuple(float(v) for v in seed)} reached "
+                    f"the drawing box limits ({', '.join(hit)}): the drawing may leak")

@@ -103,6 +103,36 @@ class GenResult:
         }
 
 
+#: GenCase's particle order: fixed, moving, floating boundaries, then fluid (buffers last)
+BLOCK_ORDER = ((BOUND, "fixed"), (BOUND, "moving"), (BOUND, "floating"), (FLUID, "fluid"))
+_PTYPE = {"fixed": ParticleType.FIXED, "moving": ParticleType.MOVING,
+          "floating": ParticleType.FLOATING, "fluid": ParticleType.FLUID}
+
+
+def _bound_kind(case: Case, mkbound: int) -> str:
+    """``moving`` for an mkbound a ``<motion><objreal ref>`` moves, ``floating`` for one of
+    ``<floatings>``, else ``fixed``."""
+    if mkbound in case.moving_mkbounds:
+        return "moving"
+    if mkbound in case.floating_mkbounds:
+        return "floating"
+    return "fixed"
+
+
+def _check_block_mks(case: Case, blocks: list[MkBlock], warnings: list[str]) -> None:
+    """A floating body must have particles (GenCase refuses an empty one); a motion whose
+    mkbound draws nothing only warns (the motion then moves nothing)."""
+    drawn = {b.mkrel for b in blocks if b.kind != "fluid"}
+    for mk in sorted(case.floating_mkbounds - drawn):
+        raise CaseError(f"floating mkbound={mk} has no particles", file=case.source,
+                        element="floating", expected="a floating body drawn with "
+                        f'<setmkbound mk="{mk}"/>')
+    missing = sorted(case.moving_mkbounds - drawn)
+    if missing:
+        warnings.append(f"{case.source}: <motion> moves mkbound {missing}, which has no "
+                        "particles")
+
+
 def _tait_inplace(out: np.ndarray, depth: np.ndarray, rho0: float, g: float, b: float,
                   gamma: float) -> None:
     """Hydrostatic density from Tait's EOS into ``out``: ``rho0 (1 + rho0 g depth / B)^(1/gamma)``
@@ -122,7 +152,7 @@ def generate(case: Case) -> GenResult:
                         file=case.source, element="lattice", expected='bound="1" fluid="1"')
     geo = case.geometry
     try:
-        lat = Lattice.from_box(geo.dp, geo.pointmin, geo.pointmax, geo.pointref, case.dim)
+        lat = Lattice.from_box(geo.dp, geo.pointmin, geo.pointmax, geo.origin, case.dim)
         draw = Drawer(lat, geo.pointmin, geo.pointmax).run(case.commands)
     except DrawError as exc:
         msg = str(exc)
@@ -142,18 +172,21 @@ def generate(case: Case) -> GenResult:
         case = dataclasses.replace(case, inout=inout)
     t_draw = time.perf_counter()
 
+    gen_warnings: list[str] = [*draw.warnings]
     # particles: boundaries first, then fluid; one contiguous block per mk, grid order inside
     mkc = case.mkconfig
     block_idx: list[np.ndarray] = []
     blocks: list[MkBlock] = []
     begin = 0
-    for state, kind in ((BOUND, "fixed"), (FLUID, "fluid")):
+    for state, kind in BLOCK_ORDER:
         smask = lat.state == state
         present = np.nonzero(np.bincount(lat.mk[smask], minlength=1))[0]
         if not smask.any():
             continue
         for mkrel in present:
             mkrel = int(mkrel)
+            if state == BOUND and _bound_kind(case, mkrel) != kind:
+                continue
             limit = mkc.fluidcount if state == FLUID else mkc.boundcount
             if mkrel >= limit:
                 raise CaseError(
@@ -168,6 +201,7 @@ def generate(case: Case) -> GenResult:
             blocks.append(MkBlock(kind=kind, mk=gmk, mkrel=mkrel, begin=begin, count=len(idx)))
             begin += len(idx)
         del smask
+    _check_block_mks(case, blocks, gen_warnings)
     for f in fills:
         if len(f.pos):
             blocks.append(MkBlock(kind="fluid", mk=f.zone.mk, mkrel=f.zone.mkfluid, begin=begin,
@@ -177,7 +211,7 @@ def generate(case: Case) -> GenResult:
     if n == 0:
         raise CaseError("the case generates no particles", file=case.source,
                         element="mainlist", expected="drawings inside pointmin..pointmax")
-    nbound = sum(b.count for b in blocks if b.kind == "fixed")
+    nbound = sum(b.count for b in blocks if b.kind != "fluid")
 
     # constants from the fluid's z-extent (read off the lattice: no particle arrays needed)
     nx, ny, nz = lat.shape
@@ -200,6 +234,11 @@ def generate(case: Case) -> GenResult:
         info["fluid_zmax"] = bmax if info["fluid_zmax"] is None else max(info["fluid_zmax"], bmax)
     case = resolve_constants(case, info)
     ctes = case.constants
+    if not any(case.constants.gravity) and case.constants_def is not None and (
+            case.constants_def.speedsound is None):
+        gen_warnings.append(f"{case.source}: gravity is 0, so the automatic speed of sound "
+                            "(from sqrt(g hswl)) comes out 0: give <speedsound value=... "
+                            'auto="false"/>')
     if not ctes.speedsound or ctes.speedsound <= 0:
         raise CaseError("the speed of sound resolves to 0 (no fluid height and no speedsound)",
                         file=case.source, element="speedsound",
@@ -233,7 +272,8 @@ def generate(case: Case) -> GenResult:
     pos = np.empty((n, 3), dtype=np.float64)
     rho = np.full(n, ctes.rhop0, dtype=np.float64)
     ptype = np.full(n, ParticleType.FLUID, dtype=np.uint8)
-    ptype[:nbound] = ParticleType.FIXED
+    for blk in blocks:
+        ptype[blk.begin:blk.begin + blk.count] = _PTYPE[blk.kind]
     mk = np.empty(n, dtype=np.uint16)
     big = max((b.count for b in blocks if b.zone is None), default=1)
     ibuf = np.empty(big, dtype=np.int64)  # reused scratch: fewer fresh pages per block
@@ -352,6 +392,8 @@ def generate(case: Case) -> GenResult:
                        idp=np.arange(n, dtype=np.uint32), meta=meta, zone=zone_arr,
                        phase=phase_arr)
     t_end = time.perf_counter()
+    if gen_warnings:
+        case = dataclasses.replace(case, warnings=(*case.warnings, *gen_warnings))
     return GenResult(case=case, pset=pset, blocks=blocks, lattice=lat, draw=draw,
                      timings={"draw": t_draw - t0, "particles": t_end - t_draw}, fills=fills)
 
@@ -422,7 +464,9 @@ def write_outputs(
                 outdir / f"{name}_{suffix}.vtk", p, sel, arrays)
     if "shapes" in save:
         for sname, shapes in res.draw.shapes.items():
-            path = write_shapes_vtk(outdir / f"{name}__{sname}_Actual.vtk", shapes)
+            # shapeout file="": GenCase names the shapes file after the case
+            fname = f"{name}__{sname}_Actual.vtk" if sname else f"{name}_Actual.vtk"
+            path = write_shapes_vtk(outdir / fname, shapes)
             if path is not None:
                 out[f"shape_{sname}"] = path
     t2 = time.perf_counter()

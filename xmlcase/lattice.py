@@ -1,8 +1,8 @@
 """The particle lattice and the drawing primitives of gencase (vectorised numpy).
 
 Particles sit on the nodes ``origin + (i, j, k) dp`` inside the drawing box ``pointmin..pointmax``
-(the lattice origin is ``pointref``, default ``(0, 0, 0)``; 2-D cases have the single plane
-``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an mk; every drawing
+(the lattice origin is ``pointref``, else ``pointmin``, as in GenCase; 2-D cases have the single
+plane ``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an mk; every drawing
 overwrites the nodes it selects, so **the later drawing wins** where drawings overlap, as in
 DualSPHysics' GenCase.
 
@@ -55,7 +55,7 @@ class Lattice:
         cls, dp: float, pointmin: Vec3, pointmax: Vec3, origin: Vec3 | None, dim: int
     ) -> Lattice:
         """Lattice of the nodes inside ``pointmin..pointmax``."""
-        o = np.array(origin if origin is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+        o = np.array(origin if origin is not None else pointmin, dtype=np.float64)
         if dim == 2:
             o[1] = pointmin[1]
         pmin = np.asarray(pointmin, dtype=np.float64)
@@ -80,6 +80,27 @@ class Lattice:
         i0 = math.ceil((a - self.origin[axis]) / self.dp - t) - self.lo[axis]
         i1 = math.floor((b - self.origin[axis]) / self.dp + t) - self.lo[axis] + 1
         return max(i0, 0), min(i1, self.shape[axis])
+
+    def nearest_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
+        """Node slice ``[i0, i1)`` from the node nearest ``a`` to the node nearest ``b``.
+
+        GenCase places a drawn box on the lattice by rounding its corners to the nearest node,
+        so a box edge 0.06 dp short of a node row still takes that row (the obstacle of
+        DualSPHysics' 3-D dam break: face y 0.24-0.36 at dp 0.0085 gets the 15 rows
+        y 0.239-0.358).
+        """
+        i0 = math.floor((a - self.origin[axis]) / self.dp + 0.5) - self.lo[axis]
+        i1 = math.floor((b - self.origin[axis]) / self.dp + 0.5) - self.lo[axis] + 1
+        return max(i0, 0), min(i1, self.shape[axis])
+
+    def exact_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
+        """Node slice ``[i0, i1)`` of the nodes whose coordinate lies in ``[a, b]``, compared
+        in floating point without tolerance (GenCase's fillbox: a top ``point + size`` that
+        lands a hair below a node row, as ``-1 + 1.66 = 0.6599999999999999``, leaves it out)."""
+        c = self.axis_coords(axis)
+        i0 = int(np.searchsorted(c, a, side="left"))
+        i1 = int(np.searchsorted(c, b, side="right"))
+        return i0, i1
 
     def layer_index(self, axis: int, c: float) -> int | None:
         """The node layer along ``axis`` with ``-dp/2 <= node - c < dp/2`` (None if outside)."""

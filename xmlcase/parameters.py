@@ -289,7 +289,7 @@ def _str(r: Reader, el: etree._Element, text: str) -> str | None:
 #: DualSPHysics key -> (field name, converter).
 KEYS: dict[str, tuple[str, Callable[[Reader, etree._Element, str], Any]]] = {
     "StepAlgorithm": ("step_algorithm", _enum(StepAlgorithm)),
-    "VerletSteps": ("verlet_steps", _int(1)),
+    "VerletSteps": ("verlet_steps", _int(0)),  # 0 read as DualSPHysics reads it
     "Kernel": ("kernel", _enum(Kernel)),
     "ViscoTreatment": ("visco_treatment", _enum(ViscoTreatment)),
     "Visco": ("visco", _float(nonneg=True)),
@@ -365,6 +365,7 @@ def parse_parameters(r: Reader, el: etree._Element | None, where: etree._Element
     seen: dict[str, etree._Element] = {}
     domain: SimulationDomain | None = None
     domain_overrides: dict[tuple[str, int], DomainLimit] = {}
+    unknown: list[tuple[etree._Element, str, str | None]] = []
     for c in r.children(el, {"parameter", "simulationdomain"}):
         if c.tag == "simulationdomain":
             if domain is not None:
@@ -382,6 +383,9 @@ def parse_parameters(r: Reader, el: etree._Element | None, where: etree._Element
         if text is None:
             raise r.error(c, f"parameter {key!r} has no value", attr="value",
                           expected='value="..."')
+        if not text.strip() and key not in REQUIRED_KEYS:
+            r.warn(c, f'parameter {key} with value="" is ignored (its default applies)')
+            continue
         if key in DEPRECATED or key in DEPRECATED_DOMAIN:
             v = r.parse_float(c, "value", text)
             if key in DEPRECATED_DOMAIN:
@@ -411,9 +415,13 @@ def parse_parameters(r: Reader, el: etree._Element | None, where: etree._Element
                     values[fname] = conv(r, c, repr(float(w)))
             continue
         if key not in KEYS:
-            raise r.error(c, f"unknown parameter key {key!r}",
-                          expected="a DualSPHysics parameter key (see xml-case-format.md §1.6)",
-                          suggestion=nearest(key, [*KEYS, *DEPRECATED]))
+            # DualSPHysics reads the keys it knows and ignores the rest (other versions'
+            # and modules' keys): warn, naming the nearest key for a likely typo
+            hint = nearest(key, [*KEYS, *DEPRECATED])
+            unknown.append((c, key, hint))
+            r.warn(c, f"unknown parameter key {key!r} is ignored"
+                   + (f" (did you mean {hint!r}?)" if hint else ""))
+            continue
         if key in seen:
             raise r.error(c, f"parameter {key!r} given more than once (first on line "
                           f"{seen[key].sourceline})")
@@ -421,6 +429,10 @@ def parse_parameters(r: Reader, el: etree._Element | None, where: etree._Element
         fname, conv = KEYS[key]
         values[fname] = conv(r, c, text)
     missing = [k for k in REQUIRED_KEYS if FIELD_OF_KEY[k] not in values]
+    for c, key, hint in unknown:
+        if hint in missing:  # the likely typo of a key DualSPHysics requires: point at it
+            raise r.error(c, f"unknown parameter key {key!r} and required {hint!r} missing",
+                          expected=f'<parameter key="{hint}" value="..."/>', suggestion=hint)
     if missing:
         raise r.error(el, "missing required parameter(s) " + ", ".join(missing),
                       expected='<parameter key="' + missing[0] + '" value="..."/>')

@@ -29,8 +29,9 @@ zone       uint8     (n,)     cases with inout zones only: the zone index (0..15
                               buffer particle (ptype 3), 255 for every other particle
 ========== ========= ======== =====================================================
 
-Particles are ordered as DualSPHysics orders them: boundaries first, then fluid, then the buffer
-particles of each inout zone (one block per zone, ``meta["inout_blocks"]``).
+Particles are ordered as DualSPHysics orders them: boundaries first (fixed, moving, floating),
+then fluid, then the buffer particles of each inout zone (one block per zone,
+``meta["inout_blocks"]``).
 """
 
 from __future__ import annotations
@@ -55,8 +56,9 @@ class ParticleType(IntEnum):
 
     FIXED = 0  #: fixed boundary (dynamic boundary condition)
     FLUID = 1  #: fluid
-    MOVING = 2  #: reserved: boundary with imposed motion
+    MOVING = 2  #: boundary moved by ``<motion>`` (its mkbound is an ``<objreal ref>``)
     BUFFER = 3  #: inlet/outlet buffer particle (its zone in the ``zone`` array)
+    FLOATING = 4  #: boundary of a ``<floatings>`` body (the solver refuses floating bodies)
 
 
 _REQUIRED = {

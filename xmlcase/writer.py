@@ -72,9 +72,10 @@ def resolved_tree(
             el.set("units_comment", unit)
         const.append(el)
     nb = sum(b.count for b in blocks if b.kind != "fluid")
+    nbf = sum(b.count for b in blocks if b.kind == "fixed")
     np_ = sum(b.count for b in blocks)
     parts = etree.Element(
-        "particles", np=str(np_), nb=str(nb), nbf=str(nb),
+        "particles", np=str(np_), nb=str(nb), nbf=str(nbf),
         mkboundfirst=str(case.mkconfig.fluidcount + 1), mkfluidfirst="1",
     )
     for b in blocks:
@@ -83,6 +84,9 @@ def resolved_tree(
                  "count": str(b.count)}
         if b.zone is not None:
             attrs["inoutzone"] = str(b.zone)
+        if b.kind == "moving":  # GenCase: the index of the moving block, in mk order
+            attrs["refmotion"] = str(sum(1 for o in blocks if o.kind == "moving"
+                                         and o.begin < b.begin))
         parts.append(etree.Element(b.kind, **attrs))
     _write_zsurf(root, case)
     old = execution.find("phases")

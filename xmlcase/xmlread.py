@@ -15,6 +15,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +27,11 @@ from xmlcase.errors import CaseError, nearest
 #: Largest case file accepted (bytes). DualSPHysics cases are a few kB to a few hundred kB.
 MAX_BYTES = 16 * 1024 * 1024
 
-IGNORED_ATTRS = frozenset({"comment", "units_comment", "active"})
+#: Attributes read nowhere and allowed everywhere: comments, ``active`` (handled by
+#: :meth:`Reader.is_active`) and the names and hints GenCase ignores (``objname`` on every
+#: DesignSPHysics command, ``cmt``, ``normallayers``)
+IGNORED_ATTRS = frozenset({"comment", "units_comment", "active", "objname", "cmt",
+                           "normallayers"})
 
 
 def _parser() -> etree.XMLParser:
@@ -67,11 +72,82 @@ def parse_bytes(data: bytes, file: str | Path) -> etree._Element:
     try:
         root = etree.fromstring(data, parser=_parser())
     except etree.XMLSyntaxError as exc:
-        line = exc.lineno if exc.lineno else None
-        raise CaseError(f"malformed XML: {exc.msg}", file=file, line=line) from None
+        # GenCase's parser (TinyXML) reads a few things strict XML refuses: retry once with
+        # those repaired; report the original error if the file is still malformed
+        fixed, notes = repair_gencase_xml(data)
+        root = None
+        if notes:
+            try:
+                root = etree.fromstring(fixed, parser=_parser())
+            except etree.XMLSyntaxError:
+                root = None
+        if root is None:
+            line = exc.lineno if exc.lineno else None
+            raise CaseError(f"malformed XML: {exc.msg}", file=file, line=line) from None
+        root.set(REPAIRED_ATTR, "; ".join(notes))
     if root is None:
         raise CaseError("empty XML document", file=file)
     return root
+
+
+#: Attribute set on the root of a file that needed :func:`repair_gencase_xml` (read by
+#: :func:`xmlcase.case.load_case`, which turns it into a warning and removes it).
+REPAIRED_ATTR = "_stepsph_repaired"
+
+_XMLDECL = re.compile(rb"<\?xml\s[^>]*?\?>")
+_COMMENT = re.compile(rb"<!--(.*?)-->", re.DOTALL)
+_MARKUP = re.compile(
+    rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>"
+    rb"|<[A-Za-z_][^<>\"']*(?:(?:\"[^\"]*\"|'[^']*')[^<>\"']*)*/?>",
+    re.DOTALL,
+)
+_QUOTED = re.compile(rb"\"[^\"]*\"|'[^']*'")
+_BARE_AMP = re.compile(rb"&(?!(?:[A-Za-z_][\w.-]*|#[0-9]+|#x[0-9A-Fa-f]+);)")
+
+
+def repair_gencase_xml(data: bytes) -> tuple[bytes, list[str]]:
+    """Repair what GenCase's XML parser reads but strict XML refuses; returns (bytes, notes).
+
+    * an XML declaration after a comment (the header DesignSPHysics writes: ``<!-- Case name
+      -->`` first): the declaration moves to the front;
+    * ``--`` inside a comment (``<!---Phase 1 -->``): the comment's text is blanked (comments
+      are dropped anyway), line breaks kept so error lines stay right;
+    * a raw ``<`` or ``&`` in an attribute value (``if="ang<2 || ang>90"``): escaped.
+
+    Nothing here resolves or admits entities or DTDs (the caller refuses ``<!DOCTYPE`` before).
+    """
+    notes = []
+    out = data
+    m = _XMLDECL.search(out)
+    if m and out[: m.start()].strip(b" \t\r\n\xef\xbb\xbf"):
+        decl = m.group(0)
+        # keep the line count: the declaration's place becomes blank
+        out = decl + out[: m.start()] + out[m.end():]
+        notes.append("XML declaration after a comment moved to the front")
+
+    def blank_comment(mc: re.Match) -> bytes:
+        body = mc.group(1)
+        if b"--" not in body and not body.endswith(b"-") and not body.startswith(b"-"):
+            return mc.group(0)
+        return b"<!--" + re.sub(rb"[^\n]", b" ", body) + b"-->"
+
+    fixed = _COMMENT.sub(blank_comment, out)
+    if fixed != out:
+        notes.append("'--' inside a comment")
+        out = fixed
+
+    def escape_tag(mt: re.Match) -> bytes:
+        tag = mt.group(0)
+        if tag.startswith((b"<!", b"<?")):
+            return tag
+        return _QUOTED.sub(lambda q: _BARE_AMP.sub(b"&amp;", q.group(0)).replace(b"<", b"&lt;"),
+                           tag)
+
+    fixed = _MARKUP.sub(escape_tag, out)
+    if fixed != out:
+        notes.append("raw '<' or '&' in an attribute value escaped")
+        out = fixed
+    return out, notes
 
 
 def parse_file(path: str | Path) -> etree._Element:
@@ -114,14 +190,44 @@ def _wavelength(g: float, depth: float, period: float) -> float:
     return length
 
 
+def _deg(f):
+    return lambda x: f(math.radians(x))
+
+
+def _adeg(f):
+    return lambda *a: math.degrees(f(*a))
+
+
 FUNCTIONS = {
     "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
     "atan": math.atan, "atan2": math.atan2, "sqrt": math.sqrt, "exp": math.exp, "log": math.log,
     "log10": math.log10, "abs": abs, "pow": math.pow, "min": min, "max": max,
     "floor": math.floor, "ceil": math.ceil, "round": round, "sinh": math.sinh,
     "cosh": math.cosh, "tanh": math.tanh, "wavelength": _wavelength,
+    # GenCase's: truncation, degree forms of the trigonometric functions
+    "int": lambda x: float(math.trunc(x)), "sindg": _deg(math.sin), "cosdg": _deg(math.cos),
+    "tandg": _deg(math.tan), "asindg": _adeg(math.asin), "acosdg": _adeg(math.acos),
+    "atandg": _adeg(math.atan), "atan2dg": _adeg(math.atan2), "sqr": lambda x: x * x,
 }
-CONSTANTS = {"pi": math.pi, "PI": math.pi, "e": math.e}
+#: GenCase functions that need the case: ``eval(c, a, b)`` (a if c != 0 else b) and
+#: ``roundposx/y/z(v)`` (v moved to the nearest lattice node along that axis)
+SPECIAL_FUNCTIONS = ("eval", "roundposx", "roundposy", "roundposz")
+CONSTANTS = {"pi": math.pi, "PI": math.pi, "e": math.e, "true": 1.0, "false": 0.0,
+             "TRUE": 1.0, "FALSE": 0.0, "True": 1.0, "False": 0.0}
+_CMPOPS = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
+           ast.Eq: operator.eq, ast.NotEq: operator.ne}
+_LOGIC = re.compile(r"&&|\|\||!(?!=)")
+
+
+def _roundpos(axis: str, value: float, variables: Mapping[str, float]) -> float:
+    """GenCase's ``roundpos<axis>(v)``: the lattice coordinate nearest ``v`` along ``axis``
+    (nodes at ``PosMin_<axis> + k Dp``)."""
+    try:
+        dp, origin = float(variables["Dp"]), float(variables[f"PosMin_{axis}"])
+    except KeyError:
+        raise ValueError(f"roundpos{axis}() needs Dp and PosMin_{axis}: use it inside "
+                         "<geometry> after <definition>") from None
+    return origin + math.floor((value - origin) / dp + 0.5) * dp
 
 
 def evaluate(text: str, variables: Mapping[str, float]) -> float:
@@ -136,6 +242,7 @@ def evaluate(text: str, variables: Mapping[str, float]) -> float:
     if len(src) > 500:
         raise ValueError("expression longer than 500 characters")
     src = src.replace("^", "**")
+    src = _LOGIC.sub(lambda m: {"&&": " and ", "||": " or "}.get(m.group(0), " not "), src)
     tree = ast.parse(src, mode="eval")
 
     def ev(node: ast.AST) -> float:
@@ -161,14 +268,41 @@ def evaluate(text: str, variables: Mapping[str, float]) -> float:
             raise ValueError(
                 f"unknown variable {node.id!r}" + (f" (did you mean {hint!r}?)" if hint else "")
             )
-        if (
-            isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Name)
-            and node.func.id in FUNCTIONS
-            and not node.keywords
-        ):
-            return float(FUNCTIONS[node.func.id](*[ev(a) for a in node.args]))
-        raise ValueError(f"unsupported expression element {ast.dump(node)[:40]}")
+        if isinstance(node, ast.Compare) and all(type(o) in _CMPOPS for o in node.ops):
+            left = ev(node.left)
+            for op, comp in zip(node.ops, node.comparators, strict=True):
+                right = ev(comp)
+                if not _CMPOPS[type(op)](left, right):
+                    return 0.0
+                left = right
+            return 1.0
+        if isinstance(node, ast.BoolOp):
+            vals = [ev(v) != 0 for v in node.values]
+            return float(all(vals) if isinstance(node.op, ast.And) else any(vals))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+            return float(ev(node.operand) == 0)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            name = node.func.id
+            if node.keywords or (name not in FUNCTIONS and name not in SPECIAL_FUNCTIONS):
+                raise ValueError(
+                    f"unknown function {name!r}; supported: "
+                    + ", ".join(sorted([*FUNCTIONS, *SPECIAL_FUNCTIONS])))
+            if name == "eval":
+                if len(node.args) != 3:
+                    raise ValueError("eval(condition, if_true, if_false) takes 3 arguments")
+                return ev(node.args[1]) if ev(node.args[0]) != 0 else ev(node.args[2])
+            args = [ev(a) for a in node.args]
+            if name.startswith("roundpos"):
+                if len(args) != 1:
+                    raise ValueError(f"{name}(value) takes 1 argument")
+                return _roundpos(name[-1], args[0], variables)
+            return float(FUNCTIONS[name](*args))
+        what = type(node).__name__
+        if isinstance(node, ast.Constant):
+            what = f"literal {node.value!r}"
+        elif isinstance(node, ast.Call):
+            what = "call of a non-function"
+        raise ValueError(f"unsupported expression element ({what})")
 
     return ev(tree)
 
@@ -300,6 +434,10 @@ class Reader:
             return True
         if low in ("false", "0", "no"):
             return False
+        try:  # GenCase reads a number ("0.0") or an expression ("#freedraw") as a boolean
+            return self.parse_float(el, attr, text) != 0
+        except CaseError:
+            pass
         raise self.error(el, f"{attr}={text!r} is not a boolean", attr=attr,
                          expected="true or false")
 

@@ -73,10 +73,13 @@ def test_solid_box_3d_count_and_spacing(tmp_path):
     assert d[:, 1].max() == pytest.approx(dp, rel=1e-9)
 
 
-def test_box_off_lattice_counts_nodes_inside(tmp_path):
-    # box from 0.05 to 0.95 at dp 0.1: nodes 0.1..0.9 -> 9 per axis
+@pytest.mark.xfail(strict=True, reason="box edges exactly half-way between nodes: GenCase "
+                   "keeps nodes 0.2..0.9, stepsph's nearest-node rule 0.1..1.0 (issue 15)")
+def test_box_edges_half_way_between_nodes(tmp_path):
+    # box 0.05..0.95 at dp 0.1 (pointmin -1): GenCase v5.0.229 count 64 (8 x 8, x and z
+    # 0.2..0.9)
     p = write_case(tmp_path, '<setmkfluid mk="0" />' + box("0.05 -1 0.05", "0.9 2 0.9"))
-    assert gen(p).pset.n == 81
+    assert gen(p).pset.n == 64
 
 
 def test_box_faces_2d_and_3d(tmp_path):
