@@ -116,11 +116,13 @@ class Redraw(Command):
 
 @dataclass(frozen=True)
 class SetActive(Command):
-    """``setactive drawpoints drawshapes`` (``None`` leaves a flag); ``resetdraw`` sets both
-    back to true. With drawpoints false a drawing only records its shape (mDBC normals)."""
+    """``setactive drawpoints drawshapes`` (``None`` leaves a flag); ``resetdraw`` (``reset``)
+    sets both back to true and the draw mode and mk to GenCase's start (solid, none chosen).
+    With drawpoints false a drawing only records its shape (mDBC normals)."""
 
     drawpoints: bool | None
     drawshapes: bool | None
+    reset: bool = False
 
 
 @dataclass(frozen=True)
@@ -435,7 +437,7 @@ def parse_commands(
                                          for a in ("drawpoints", "drawshapes"))))
         elif tag == "resetdraw":
             r.check_attrs(c, set())
-            out.append(SetActive(line, True, True))
+            out.append(SetActive(line, True, True, reset=True))
         elif tag == "drawsphere":
             r.check_attrs(c, {"radius"})
             for _ in r.children(c, {"point", "layers"}):

@@ -70,7 +70,10 @@ class DrawState:
 
     state: int = VOID
     mk: int = 0
-    mode: str = "full"
+    #: GenCase's default draw mode is solid (nodes strictly inside a shape; "full" adds the
+    #: surface layer): a box 0..0.9 at dp 0.1 gives nodes 0.1..0.8 without setdrawmode
+    #: (GenCase v5.0.229)
+    mode: str = "solid"
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
     stack: list[np.ndarray] = field(default_factory=list)
     shapeout: str | None = None
@@ -168,6 +171,8 @@ class Drawer:
         elif isinstance(cmd, SetActive):
             if cmd.drawpoints is not None:
                 st.drawpoints = cmd.drawpoints
+            if cmd.reset:  # resetdraw: GenCase's defaults again (solid mode, no mk chosen)
+                st.mode, st.has_mk, st.state, st.mk = "solid", False, VOID, 0
         elif not st.drawpoints:
             return  # setactive drawpoints="false": the shape makes no particle
         else:
@@ -256,8 +261,20 @@ class Drawer:
 
     def _box_layer(self, cmd: DrawBox, grow: float) -> None:
         st, lat = self.st, self.lat
-        p0 = np.asarray(cmd.point, dtype=np.float64) - grow
-        size = np.asarray(cmd.size, dtype=np.float64) + 2 * grow
+        p0 = np.asarray(cmd.point, dtype=np.float64).copy()
+        size = np.asarray(cmd.size, dtype=np.float64).copy()
+        if grow:
+            # a layer grows the box outwards on the sides of its drawn faces only (every side
+            # of a solid box): GenCase v5.0.229, 2-D bottom|left|right 1 x 1 at dp 0.1 with
+            # vdp 0,1,2 gives 31 + 35 + 39 nodes
+            for f, (ax, side) in _FACE_AXIS.items():
+                if cmd.faces and f not in cmd.faces:
+                    continue
+                if lat.dim == 2 and ax == 1:
+                    continue
+                size[ax] += grow
+                if side == 0:
+                    p0[ax] -= grow
         if np.any(size < 0):
             return  # a negative layer larger than the box: nothing left to draw
         corners_local = np.array([[p0[0] + size[0] * (c >> 0 & 1), p0[1] + size[1] * (c >> 1 & 1),
@@ -288,6 +305,10 @@ class Drawer:
         if _is_axis_aligned(st.matrix):
             lo, hi = corners.min(axis=0), corners.max(axis=0)
             ranges = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
+            if solid and st.mode == "solid":
+                # solid mode: full minus the surface layer, one node in from each side
+                ranges = [(r0 + 1, r1 - 1) if lat.shape[ax] > 1 or lat.dim == 3 else (r0, r1)
+                          for ax, (r0, r1) in enumerate(ranges)]
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
@@ -314,7 +335,10 @@ class Drawer:
         scale = np.linalg.norm(st.matrix[:3, :3], axis=0)  # world length of local unit axes
         tol = TOL * lat.dp / scale
         lo_l, hi_l = p0, p0 + size
-        inside = np.all((q >= lo_l - tol) & (q <= hi_l + tol), axis=1)
+        # full mode: the box and its surface layer, nodes within dp/2 outside, as for an
+        # axis-aligned box (whose corners go to the nearest node)
+        grow = half * (1 + TOL) / scale if st.mode == "full" else tol
+        inside = np.all((q >= lo_l - grow) & (q <= hi_l + grow), axis=1)
         if solid:
             self.lat.assign_mask(block, inside.reshape(shape), st.state, st.mk)
             return
@@ -346,6 +370,10 @@ class Drawer:
         half = 0.5 * lat.dp
         if self.st.mode == "face":
             mask = (d >= rad - half * (1 + TOL)) & (d < rad + half * (1 - TOL))
+        elif self.st.mode == "full":
+            # full: the ball and its surface layer, nodes within dp/2 outside (r = 5 dp gives
+            # 739 nodes, a ball of 5.5 dp; GenCase v5.0.229)
+            mask = d <= rad + half * (1 + TOL)
         else:
             mask = d <= rad + TOL * lat.dp
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
@@ -374,7 +402,10 @@ class Drawer:
         tol = TOL * lat.dp
         solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
         if solid:
-            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + tol)
+            # full: the cylinder and its surface layer (radius + dp/2: r = 5 dp, length 10 dp
+            # gives 11 x 97 = 1067 nodes; GenCase v5.0.229)
+            grow = half * (1 + TOL) if self.st.mode == "full" else tol
+            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + grow)
         else:
             mask = np.zeros(t.shape, dtype=bool)
             if "side" in cmd.faces:
@@ -392,14 +423,22 @@ class Drawer:
         lat = self.lat
         region = (slice(0, lat.shape[0]), slice(0, lat.shape[1]), slice(0, lat.shape[2]))
         if cmd.box is not None:
+            # the box's inner nodes (GenCase v5.0.229: redrawbox 0..1 x 0..0.5 at dp 0.1 takes
+            # x 0.1..0.9, z 0.1..0.4)
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(self.st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.nearest_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            rng = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
+            region = tuple(slice(r0 + 1, r1 - 1) if lat.shape[ax] > 1 else slice(r0, r1)
+                           for ax, (r0, r1) in enumerate(rng))
         kind, mk = cmd.target
         sub_s, sub_m = lat.state[region], lat.mk[region]
-        # no type given: every node, void included (GenCase's <redraw/> paints the whole box)
-        target = np.ones(sub_s.shape, dtype=bool) if kind is None else sub_s == _STATE[kind]
+        if kind is None:
+            # <redraw/> takes every node; <redrawbox> without mk only the void ones
+            # (GenCase v5.0.229)
+            target = np.ones(sub_s.shape, dtype=bool) if cmd.box is None else sub_s == VOID
+        else:
+            target = sub_s == _STATE[kind]
         if mk is not None:
             target &= sub_m == mk
         if cmd.near is None:
@@ -408,17 +447,17 @@ class Drawer:
         from scipy import ndimage  # imported here: only redrawnear needs it
 
         times, bkind, bmk = cmd.near
-        border = sub_s == _STATE[bkind]
-        if bmk is not None:
-            border &= sub_m == bmk
         struct = ndimage.generate_binary_structure(3, 3)
         for _ in range(times):
+            # the border is read afresh: redrawn nodes extend it only when they match it
+            border = sub_s == _STATE[bkind]
+            if bmk is not None:
+                border &= sub_m == bmk
             grow = ndimage.binary_dilation(border, structure=struct) & target
             if not grow.any():
                 break
             lat.assign_mask(region, grow, self.st.state, self.st.mk)
             target &= ~grow
-            border |= grow
 
     def _polygon(self, cmd: DrawPolygon) -> None:
         pts = _apply(self.st.matrix, cmd.points)

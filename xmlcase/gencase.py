@@ -147,12 +147,14 @@ def generate(case: Case) -> GenResult:
     """Build the particles of ``case`` (raises :class:`CaseError` on drawing problems)."""
     t0 = time.perf_counter()
     ctes = case.constants
+    gen_warnings: list[str] = []
     if ctes.lattice_bound != 1 or ctes.lattice_fluid != 1:
-        raise CaseError("lattice 2 (staggered) is not supported by stepsph gencase",
-                        file=case.source, element="lattice", expected='bound="1" fluid="1"')
+        # GenCase v5.0.229 places the cubic lattice for lattice 2 too (same counts)
+        gen_warnings.append(f"{case.source}: <lattice> 2 is placed as lattice 1, as GenCase "
+                            "v5.0 does")
     geo = case.geometry
     try:
-        lat = Lattice.from_box(geo.dp, geo.pointmin, geo.pointmax, geo.origin, case.dim)
+        lat = Lattice.from_box(geo.dp, geo.pointmin, geo.pointmax, geo.pointref, case.dim)
         draw = Drawer(lat, geo.pointmin, geo.pointmax).run(case.commands)
     except DrawError as exc:
         msg = str(exc)
@@ -172,7 +174,7 @@ def generate(case: Case) -> GenResult:
         case = dataclasses.replace(case, inout=inout)
     t_draw = time.perf_counter()
 
-    gen_warnings: list[str] = [*draw.warnings]
+    gen_warnings.extend(draw.warnings)
     # particles: boundaries first, then fluid; one contiguous block per mk, grid order inside
     mkc = case.mkconfig
     block_idx: list[np.ndarray] = []
@@ -240,9 +242,9 @@ def generate(case: Case) -> GenResult:
                             "(from sqrt(g hswl)) comes out 0: give <speedsound value=... "
                             'auto="false"/>')
     if not ctes.speedsound or ctes.speedsound <= 0:
-        raise CaseError("the speed of sound resolves to 0 (no fluid height and no speedsound)",
-                        file=case.source, element="speedsound",
-                        expected='<speedsound value="..." auto="false"/>')
+        # GenCase writes such a case; the solver refuses c0 = 0 when it runs it
+        gen_warnings.append(f"{case.source}: the speed of sound resolves to 0 (no fluid height "
+                            'and no speedsound): give <speedsound value="..." auto="false"/>')
     g = abs(ctes.gravity[2])
     phase_of: dict[int, Any] = {}
     if case.phases is not None:

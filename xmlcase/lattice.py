@@ -62,6 +62,11 @@ class Lattice:
         pmax = np.asarray(pointmax, dtype=np.float64)
         lo = np.ceil((pmin - o) / dp - TOL).astype(np.int64)
         hi = np.floor((pmax - o) / dp + TOL).astype(np.int64)
+        if origin is None:
+            # GenCase's drawing box holds floor((pmax - pmin) / dp) nodes per axis: the node
+            # on (or just below) pointmax is not part of it (3-D dam break, dp 0.0085:
+            # x -0.05..2 gives 241 nodes, not 242; GenCase v5.0.229)
+            hi = lo + np.maximum(np.floor((pmax - pmin) / dp + TOL).astype(np.int64) - 1, 0)
         if dim == 2:
             lo[1] = hi[1] = 0
         shape = tuple(int(v) for v in np.maximum(hi - lo + 1, 0))

@@ -73,13 +73,28 @@ def test_solid_box_3d_count_and_spacing(tmp_path):
     assert d[:, 1].max() == pytest.approx(dp, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="box edges exactly half-way between nodes: GenCase "
-                   "keeps nodes 0.2..0.9, stepsph's nearest-node rule 0.1..1.0 (issue 15)")
-def test_box_edges_half_way_between_nodes(tmp_path):
-    # box 0.05..0.95 at dp 0.1 (pointmin -1): GenCase v5.0.229 count 64 (8 x 8, x and z
-    # 0.2..0.9)
-    p = write_case(tmp_path, '<setmkfluid mk="0" />' + box("0.05 -1 0.05", "0.9 2 0.9"))
-    assert gen(p).pset.n == 64
+@pytest.mark.parametrize("mode,x0,x1,count", [
+    ("full", 0.05, 0.95, 10), ("full", 0.04, 0.96, 11), ("full", 0.06, 0.94, 9),
+    ("full", 0.0, 0.9, 10), ("full", 0.049, 0.951, 11), ("full", 0.051, 0.949, 9),
+    ("solid", 0.05, 0.95, 8), ("solid", 0.04, 0.96, 9), ("solid", 0.0, 0.9, 8),
+    ("solid", 0.051, 0.949, 7), ("face", 0.05, 0.95, 10), ("face", 0.06, 0.94, 9),
+])
+def test_box_corners_go_to_the_nearest_node(tmp_path, mode, x0, x1, count):
+    # GenCase v5.0.229 count: a 2-D square box x0..x1 (x and z) at dp 0.1, pointmin -1.
+    # full: corners rounded to the nearest node, a half-way corner rounds up (0.05 -> 0.1,
+    # 0.95 -> 1.0); solid: full less its surface layer; face: full less solid
+    cmds = (f'<setdrawmode mode="{mode}" /><setmkfluid mk="0" />'
+            + box(f"{x0} -1 {x0}", f"{x1 - x0} 2 {x1 - x0}"))
+    n = gen(write_case(tmp_path, cmds)).pset.n
+    assert n == (count * count if mode != "face" else count * count - (count - 2) ** 2)
+
+
+def test_default_draw_mode_is_solid(tmp_path):
+    # GenCase v5.0.229 count: without setdrawmode, box 0.05..0.95 at dp 0.1 gives 8 x 8 = 64
+    text = write_case(tmp_path, '<setmkfluid mk="0" />' + box("0.05 -1 0.05", "0.9 2 0.9"))
+    path = tmp_path / "S_Def.xml"
+    path.write_text(text.read_text().replace('<setdrawmode mode="full" />', ""))
+    assert gen(path).pset.n == 64
 
 
 def test_box_faces_2d_and_3d(tmp_path):

@@ -188,8 +188,10 @@ def test_3d_box_zone(tmp_path):
       <zone3d><box><point x="0.05" y="0.0" z="0.0" /><size x="0" y="0.2" z="0.1" />
         <direction x="1" y="0" z="0" /></box></zone3d>
       <imposevelocity mode="0"><velocity v="0.5" /></imposevelocity></inoutzone>"""
+    # pointmax y 0.25: GenCase's drawing box holds floor((pmax - pmin)/dp) nodes per axis,
+    # y 0..0.2 here (issue 15)
     res = generate(load_case(write_case(tmp_path, cmds, dp=0.05, pmin="-0.1 0 0",
-                                        pmax="1 0.2 0.4",
+                                        pmax="1 0.25 0.4",
                                         execution_extra=f"<special><inout>{zone}</inout>"
                                         "</special>", c0=10.0)))
     buf = res.pset.ptype == ParticleType.BUFFER

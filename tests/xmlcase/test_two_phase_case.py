@@ -99,8 +99,9 @@ def test_fillair_whole_domain_and_rhopgradient_1(tmp_path):
     text = tank(tmp_path, commands=cmds, constants='<rhopgradient value="1" />')
     res = generate(load_case(text))
     air = res.pset.phase == 1
-    # the whole drawing box (25 x 25 nodes) but the 80 walls and 190 water nodes
-    assert air.sum() == 25 * 25 - 80 - 190
+    # the whole drawing box but the 80 walls and 190 water nodes: 24 x 24 nodes, as GenCase
+    # keeps floor((pmax - pmin)/dp) nodes per axis (the row at pointmax is not in it; issue 15)
+    assert air.sum() == 24 * 24 - 80 - 190
     np.testing.assert_allclose(res.pset.rho[air], 1.18)
 
 

@@ -56,6 +56,7 @@ def case_xml(
         <pointmax x="{x1}" y="{y1}" z="{z1}" />
       </definition>
       <commands><mainlist>
+<setdrawmode mode="full" />
 {commands}
       </mainlist></commands>
     </geometry>
