@@ -307,8 +307,7 @@ class Drawer:
             ranges = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
             if solid and st.mode == "solid":
                 # solid mode: full minus the surface layer, one node in from each side
-                ranges = [(r0 + 1, r1 - 1) if lat.shape[ax] > 1 or lat.dim == 3 else (r0, r1)
-                          for ax, (r0, r1) in enumerate(ranges)]
+                ranges = [lat.inner_range(ax, lo[ax], hi[ax]) for ax in range(3)]
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
@@ -428,9 +427,7 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(self.st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            rng = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
-            region = tuple(slice(r0 + 1, r1 - 1) if lat.shape[ax] > 1 else slice(r0, r1)
-                           for ax, (r0, r1) in enumerate(rng))
+            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
         kind, mk = cmd.target
         sub_s, sub_m = lat.state[region], lat.mk[region]
         if kind is None:
@@ -549,7 +546,7 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.exact_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
             if not all(region[ax].start <= sidx[ax] < region[ax].stop for ax in range(3)):
                 raise DrawError("fillbox seed point is outside the fill box")
         codes = [_STATE[m] for m in cmd.modes]

@@ -98,14 +98,15 @@ class Lattice:
         i1 = math.floor((b - self.origin[axis]) / self.dp + 0.5) - self.lo[axis] + 1
         return max(i0, 0), min(i1, self.shape[axis])
 
-    def exact_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
-        """Node slice ``[i0, i1)`` of the nodes whose coordinate lies in ``[a, b]``, compared
-        in floating point without tolerance (GenCase's fillbox: a top ``point + size`` that
-        lands a hair below a node row, as ``-1 + 1.66 = 0.6599999999999999``, leaves it out)."""
-        c = self.axis_coords(axis)
-        i0 = int(np.searchsorted(c, a, side="left"))
-        i1 = int(np.searchsorted(c, b, side="right"))
-        return i0, i1
+    def inner_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
+        """:meth:`nearest_range` less its first and last node (a single-node axis, the y of a
+        2-D case, is kept): the nodes strictly inside a box, as GenCase's solid draw mode,
+        ``fillbox`` and ``redrawbox`` take them (GenCase v5.0.229: fillbox z 0..0.5 at dp
+        0.125 fills 0.125..0.375; a top ``-1 + 1.66`` leaves the row 0.66 empty)."""
+        i0, i1 = self.nearest_range(axis, a, b)
+        if self.shape[axis] == 1 and self.dim == 2:
+            return i0, i1
+        return max(i0 + 1, 0), min(i1 - 1, self.shape[axis])
 
     def layer_index(self, axis: int, c: float) -> int | None:
         """The node layer along ``axis`` with ``-dp/2 <= node - c < dp/2`` (None if outside)."""

@@ -242,7 +242,8 @@ def evaluate(text: str, variables: Mapping[str, float]) -> float:
     if len(src) > 500:
         raise ValueError("expression longer than 500 characters")
     src = src.replace("^", "**")
-    src = _LOGIC.sub(lambda m: {"&&": " and ", "||": " or "}.get(m.group(0), " not "), src)
+    src = _LOGIC.sub(lambda m: {"&&": " and ", "||": " or "}.get(m.group(0), " not "),
+                     src).strip()
     tree = ast.parse(src, mode="eval")
 
     def ev(node: ast.AST) -> float:

@@ -161,7 +161,8 @@ def test_fillbox_limits_the_fill(tmp_path):
             '<setmkfluid mk="0" /><fillbox x="1" y="0" z="0.2"><modefill>void</modefill>'
             '<point x="0" y="-1" z="0" /><size x="2" y="2" z="0.5" /></fillbox>')
     s = gen(write_case(tmp_path, cmds)).summary()
-    assert s["fluid"] == 19 * 5  # x 0.1..1.9, z 0.1..0.5
+    # GenCase v5.0.229 count: the fillbox takes its inner nodes, x 0.1..1.9, z 0.1..0.4
+    assert s["fluid"] == 19 * 4
 
 
 def test_setmkvoid_erases(tmp_path):

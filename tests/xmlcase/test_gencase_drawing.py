@@ -1,0 +1,139 @@
+"""Drawing commands against GenCase's lattice (issue 15).
+
+Every expected count is a "GenCase v5.0.229 count": the GenCase binary of DualSPHysics commit
+1dfd0cd run on the same case (2-D cases: pointmin -1, pointmax 3, dp 0.1, lattice nodes at
+-1 + k dp; 3-D: -1..2). ``full`` is set first by the test helper. The rules they pin: a shape in
+``full`` mode takes the nodes within dp/2 outside it (boxes: corners to the nearest node,
+half-way up), ``solid`` mode the nodes more than dp/2 inside, ``face`` the layer between;
+fillbox and redrawbox take a box's inner nodes. Cases stepsph does not reproduce yet are
+``xfail(strict=True)``.
+"""
+
+from __future__ import annotations
+
+import pytest
+from xmlcase_helpers import write_case
+
+from xmlcase import load_case
+from xmlcase.gencase import generate
+
+B3 = {"pmin": "-1 -1 -1", "pmax": "2 2 2"}
+PRISM = ('<point x="0" y="0" z="0"/><point x="1" y="0" z="0"/><point x="0" y="1" z="0"/>'
+         '<point x="0" y="0" z="1"/><point x="1" y="0" z="1"/><point x="0" y="1" z="1"/>')
+CYL = '<point x="0.5" y="0" z="0.5"/><point x="0.5" y="1" z="0.5"/>'
+SPHERE = '<drawsphere radius="0.5"><point x="0.5" y="0.5" z="0.5"/></drawsphere>'
+
+
+def _box(point: str, size: str, fill: str = "solid", extra: str = "") -> str:
+    (px, py, pz), (sx, sy, sz) = point.split(), size.split()
+    return (f'<drawbox><boxfill>{fill}</boxfill><point x="{px}" y="{py}" z="{pz}"/>'
+            f'<size x="{sx}" y="{sy}" z="{sz}"/>{extra}</drawbox>')
+
+
+TANK = '<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "all")
+CASES = {
+    # fillbox top a hair below a row in floating point (-1 + 1.66): that row stays empty
+    "fillbox_top": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 2", "bottom|left|right")
+                    + '<setmkfluid mk="0"/><fillbox x="0.5" y="0" z="0.5"><modefill>void'
+                    '</modefill><point x="0" y="-1" z="-1"/><size x="1" y="2" z="1.66"/>'
+                    '</fillbox>', {"dp": 0.01, "pmin": "-0.1 0 -0.1", "pmax": "1.1 0 2.1"},
+                    {10: 501, 1: 6435}),
+    # drawprism mask: a bit mask ("0" draws the solid prism, "3" hides base and top,
+    # "4" hides side 0)
+    "prism_mask0": ('<setmkfluid mk="0"/><drawprism mask="0">' + PRISM + "</drawprism>", B3,
+                    {1: 726}),
+    "prism_mask3": ('<setmkfluid mk="0"/><drawprism mask="3">' + PRISM + "</drawprism>", B3,
+                    {1: 330}),
+    "prism_mask4": ('<setmkfluid mk="0"/><drawprism mask="4">' + PRISM + "</drawprism>", B3,
+                    {1: 321}),
+    "sphere3d": ('<setmkfluid mk="0"/>' + SPHERE, B3, {1: 739}),  # ball of radius 5.5 dp
+    "sphere2d": ('<setmkfluid mk="0"/><drawsphere radius="0.5"><point x="0.5" y="0" z="0.5"/>'
+                 "</drawsphere>", {}, {1: 97}),
+    "cylinder3d": ('<setmkfluid mk="0"/><drawcylinder radius="0.5">' + CYL + "</drawcylinder>",
+                   B3, {1: 1067}),  # 11 discs of 97
+    "cylinder_mask0": ('<setmkbound mk="0"/><drawcylinder radius="0.5" mask="0">' + CYL
+                       + "</drawcylinder>", {**B3, "c0": 10}, {10: 1067}),
+    "cylinder2d": ('<setmkbound mk="0"/><drawcylinder radius="0.5"><point x="0.5" y="-1" '
+                   'z="0.5"/><point x="0.5" y="1" z="0.5"/></drawcylinder>', {"c0": 10},
+                   {10: 97}),
+    # <layers vdp>: each layer grows the box by v dp on the sides of its drawn faces
+    "layers": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right",
+                                             '<layers vdp="0,1,2"/>'), {"c0": 10}, {10: 105}),
+    "layers_negative": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right",
+                                                      '<layers vdp="-1,0"/>'), {"c0": 10},
+                        {10: 58}),
+    "layers3d": ('<setmkbound mk="0"/>' + _box("0 0 0", "1 1 1", "bottom|left",
+                                               '<layers vdp="0,1"/>'), {**B3, "c0": 10},
+                 {10: 484}),
+    "layers_empty": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right",
+                                                   '<layers vdp=""/>'), {"c0": 10}, {10: 31}),
+    "boxfill_all_but_top": ('<setmkbound mk="0"/>' + _box("0 0 0", "1 1 1", "all^top"),
+                            {**B3, "c0": 10}, {10: 521}),
+    "negative_size": ('<setmkfluid mk="0"/>' + _box("1 -1 1", "-0.5 2 -0.7"), {}, {1: 48}),
+    "fillvoidpoint": (TANK + '<setmkfluid mk="0"/><fillvoidpoint x="0.5" y="0" z="0.5"/>', {},
+                      {10: 40, 1: 81}),
+    # setactive drawpoints="0" draws no particle; resetdraw goes back to solid mode
+    "setactive_resetdraw": ('<setactive drawpoints="0"/><setmkbound mk="1"/>'
+                            + _box("0 -1 0", "1 2 1") + '<resetdraw/><setmkfluid mk="0"/>'
+                            + _box("0 -1 0", "0.5 2 0.5"), {}, {1: 16}),
+    "matrixsave_load": ('<setmkfluid mk="0"/><move x="0.3" y="0" z="0"/><matrixsave/>'
+                        '<move x="5" y="0" z="0"/><matrixload/>' + _box("0 -1 0", "0.5 2 0.5"),
+                        {}, {1: 36}),
+    "redraw_mkfluid": ('<setmkfluid mk="0"/>' + _box("0 -1 0", "0.5 2 0.5")
+                       + '<setmkbound mk="2"/><redraw mkfluid="0"/>', {"c0": 10}, {12: 36}),
+    "redraw_all": ('<setmkfluid mk="0"/>' + _box("0 -1 0", "0.5 2 1")
+                   + '<setmkbound mk="2"/><redraw/>', {"c0": 10}, {12: 1600}),
+    "redrawbox_void": ('<setmkfluid mk="0"/>' + _box("0 -1 0", "0.5 2 1") + '<setmkbound mk="2"/>'
+                       '<redrawbox><point x="0" y="-1" z="0"/><size x="1" y="2" z="0.5"/>'
+                       "</redrawbox>", {"c0": 10}, {12: 16, 1: 66}),
+    "redrawbox_mkfluid": ('<setmkfluid mk="0"/>' + _box("0 -1 0", "0.5 2 1")
+                          + '<setmkbound mk="2"/><redrawbox mkfluid="0"><point x="0" y="-1" '
+                          'z="0"/><size x="1" y="2" z="0.5"/></redrawbox>', {"c0": 10},
+                          {12: 20, 1: 46}),
+    "redrawnear": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom")
+                   + '<setmkfluid mk="0"/>' + _box("0 -1 0.1", "1 2 0.5")
+                   + '<setmkbound mk="3"/><redrawnear times="2" targettp="fluid" bordertp="bound"'
+                   ' bordermk="0"/>', {}, {10: 11, 13: 11, 1: 55}),
+    "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
+                 {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
+}
+#: GenCase's counts for what stepsph does not place as GenCase does yet
+DIFFERENT = {
+    "sphere_face": ('<setdrawmode mode="face"/><setmkfluid mk="0"/>' + SPHERE, B3, {1: 374}),
+    "cylinder_face": ('<setdrawmode mode="face"/><setmkbound mk="0"/><drawcylinder '
+                      'radius="0.5">' + CYL + "</drawcylinder>", {**B3, "c0": 10}, {10: 518}),
+    "cylinder_mask1": ('<setmkbound mk="0"/><drawcylinder radius="0.5" mask="1">' + CYL
+                       + "</drawcylinder>", {**B3, "c0": 10}, {10: 457}),
+    "rotateline": ('<setmkfluid mk="0"/><rotateline ang="30"><point x="0.5" y="0" z="0.5"/>'
+                   '<point x="0.5" y="1" z="0.5"/></rotateline>' + _box("0 -1 0", "1 2 1"), {},
+                   {1: 133}),
+    "drawline": ('<setmkbound mk="0"/><drawline><point x="0" y="0" z="0"/><point x="1" y="0" '
+                 'z="0.37"/></drawline>', {"c0": 10}, {10: 15}),
+}
+
+
+def _counts(tmp_path, cmds, kw):
+    res = generate(load_case(write_case(tmp_path, cmds, **kw)))
+    return {b.mk: b.count for b in res.blocks}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_drawing_matches_gencase(tmp_path, name):
+    cmds, kw, expected = CASES[name]
+    assert _counts(tmp_path, cmds, kw) == expected
+
+
+@pytest.mark.parametrize("name", sorted(DIFFERENT))
+@pytest.mark.xfail(strict=True, reason="GenCase's rasterisation of this shape not reproduced")
+def test_drawing_not_yet_as_gencase(tmp_path, name):
+    cmds, kw, expected = DIFFERENT[name]
+    assert _counts(tmp_path, cmds, kw) == expected
+
+
+def test_fill_reaching_the_domain_limits_warns(tmp_path):
+    # an open tank filled from a point: the fill leaks into the whole drawing box
+    cmds = ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right")
+            + '<setmkfluid mk="0"/><fillpoint x="0.5" y="0" z="0.5"><modefill>void</modefill>'
+            "</fillpoint>")
+    res = generate(load_case(write_case(tmp_path, cmds)))
+    assert any("reached the drawing box limits" in w for w in res.case.warnings)
