@@ -16,6 +16,7 @@ change the current mk of later drawings.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lxml import etree
 
@@ -96,6 +97,16 @@ class DrawCylinder(Command):
     p2: Vec3
     radius: float
     faces: frozenset[str]
+
+
+@dataclass(frozen=True)
+class DrawFile(Command):
+    """``drawfilestl``/``drawfilevtk``/``drawfileply``: the triangles of a mesh file (read with
+    meshio), transformed by the ``<drawscale>``, ``<drawrotate>`` and ``<drawmove>`` children in
+    the order written, drawn as surfaces (the layer of nodes nearest each triangle)."""
+
+    path: Path
+    steps: tuple[tuple[str, Vec3], ...]
 
 
 @dataclass(frozen=True)
@@ -201,7 +212,8 @@ SUPPORTED = (
     "drawpoint", "drawpoints", "drawprism", "drawextrude", "fillbox", "fillpoint", "shapeout",
     "runlist", "newvar", "newvarcte", "setvar", "fillair", "rotateline", "matrixsave",
     "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
-    "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint",
+    "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint", "drawfilestl", "drawfilevtk",
+    "drawfileply",
     *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert",
       "setboxlimitmode", "setmknextbound", "setmknextauto", "dpctessave", "varssave",
       "varsload"),
@@ -217,9 +229,8 @@ WARN_IGNORED = frozenset({"setboxlimitmode", "setmknextbound", "setmknextauto"})
 REFUSED = (
     "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
     "drawtrianglesstrip", "drawtrianglesfan", "drawtriangles", "drawfigure", "drawpyramid",
-    "drawbeach", "drawellipsoid", "drawwave", "drawfilestl", "drawfileply", "drawfilevtk",
-    "drawfilevtm", "drawfilecsv", "drawbathymetry", "fillfigure", "fillprism", "clipdomain",
-    "clipplane", "clipbox", "abort", "newvarstr",
+    "drawbeach", "drawellipsoid", "drawwave", "drawfilevtm", "drawfilecsv", "drawbathymetry",
+    "fillfigure", "fillprism", "clipdomain", "clipplane", "clipbox", "abort", "newvarstr",
 )
 #: Attributes GenCase ignores on every command (names for the user, comments, mDBC hints)
 IGNORED_COMMAND_ATTRS = frozenset({"objname", "name", "cmt", "normallayers"})
@@ -318,6 +329,41 @@ def _box_extent(r: Reader, el: etree._Element, *, negative: bool = False
         raise r.error(node, f"negative box size {size}", expected="size components >= 0 "
                       "(endpoint >= point)")
     return point, size
+
+
+#: Largest mesh file drawfilestl & co. read (bytes)
+MAX_MESH_BYTES = 256 * 1024 * 1024
+
+
+def _draw_file(r: Reader, el: etree._Element) -> DrawFile:
+    """``<drawfilestl file="...">``: the file, relative to the case's folder and inside it."""
+    r.check_attrs(el, {"file", "autofill", "scale"})
+    name = (el.get("file") or "").strip()
+    rel = Path(name)
+    if not name or rel.is_absolute() or ".." in rel.parts:
+        raise r.error(el, f"file={name!r} is not a path inside the case's folder", attr="file",
+                      expected="a mesh file name relative to the case file (no '..')")
+    path = r.file.parent / rel
+    if not path.is_file():
+        raise r.error(el, f"mesh file {str(path)!r} not found", attr="file",
+                      expected="the file next to the case file")
+    if path.stat().st_size > MAX_MESH_BYTES:
+        raise r.error(el, f"mesh file {name!r} is larger than {MAX_MESH_BYTES} bytes")
+    if r.get_bool(el, "autofill", False):
+        r.warn(el, "autofill is ignored by stepsph gencase: fill the inside with a fillpoint")
+    steps: list[tuple[str, Vec3]] = []
+    if el.get("scale") is not None:
+        f = r.get_float(el, "scale", positive=True)
+        steps.append(("scale", (f, f, f)))  # type: ignore[arg-type]
+    for c in r.children(el, {"drawscale", "drawmove", "drawrotate"}):
+        if c.tag == "drawrotate":
+            r.check_attrs(c, {"angx", "angy", "angz"})
+            steps.append(("rotate", tuple(r.get_float(c, a, 0.0)  # type: ignore[misc]
+                                          for a in ("angx", "angy", "angz"))))
+        else:
+            r.check_attrs(c, {"x", "y", "z"})
+            steps.append((c.tag[4:], r.get_xyz(c, 1.0 if c.tag == "drawscale" else 0.0)))
+    return DrawFile(el.sourceline, path, tuple(steps))
 
 
 def _points_of(r: Reader, el: etree._Element, count: int) -> tuple[Vec3, ...]:
@@ -481,6 +527,8 @@ def parse_commands(
             times = r.get_int(c, "times", 1, minimum=0, maximum=1000)
             box = _box_extent(r, c, negative=True) if tag == "redrawnearbox" else None
             out.append(Redraw(line, target, box, (times, border[0], border[1])))
+        elif tag in ("drawfilestl", "drawfilevtk", "drawfileply"):
+            out.append(_draw_file(r, c))
         elif tag == "matrixreset":
             r.check_attrs(c, set())
             out.append(Transform(line, "reset"))

@@ -19,6 +19,7 @@ from xmlcase.commands import (
     DrawBox,
     DrawCylinder,
     DrawExtrude,
+    DrawFile,
     DrawLine,
     DrawPoints,
     DrawPolygon,
@@ -40,6 +41,7 @@ from xmlcase.lattice import (
     VOID,
     DrawError,
     Lattice,
+    points_in_polygon,
     select_extrusion,
     select_line,
     select_polygon,
@@ -108,6 +110,43 @@ def _rotation(angle_deg: float, axis: tuple[float, float, float]) -> np.ndarray:
 def _apply(m: np.ndarray, pts) -> np.ndarray:
     p = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
     return p @ m[:3, :3].T + m[:3, 3]
+
+
+def _mesh_triangles(cmd: DrawFile) -> np.ndarray:
+    """(n, 3, 3) triangles of ``cmd``'s file (polygons fanned into triangles), transformed."""
+    import warnings
+
+    import meshio  # only drawfile* needs it
+
+    try:
+        with warnings.catch_warnings():  # meshio's binary-STL size probe overflows on ASCII
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mesh = meshio.read(cmd.path)
+    except Exception as exc:  # meshio raises many types for a bad file
+        raise DrawError(f"cannot read mesh file {cmd.path.name}: {exc}") from None
+    pts = np.asarray(mesh.points, dtype=np.float64)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    tris = []
+    for block in mesh.cells:
+        conn = np.asarray(block.data)
+        if block.type in ("triangle", "quad", "polygon") and conn.ndim == 2 and conn.shape[1] >= 3:
+            for k in range(1, conn.shape[1] - 1):
+                tris.append(conn[:, [0, k, k + 1]])
+    if not tris:
+        raise DrawError(f"mesh file {cmd.path.name} holds no triangles")
+    tri = pts[np.concatenate(tris)]
+    flat = tri.reshape(-1, 3)
+    for op, vec in cmd.steps:
+        if op == "scale":
+            flat = flat * np.asarray(vec)
+        elif op == "move":
+            flat = flat + np.asarray(vec)
+        else:  # rotate about x, then y, then z (degrees)
+            for ax, ang in zip(((1, 0, 0), (0, 1, 0), (0, 0, 1)), vec, strict=True):
+                if ang:
+                    flat = _apply(_rotation(ang, ax), flat)
+    return flat.reshape(-1, 3, 3)
 
 
 def _is_axis_aligned(m: np.ndarray) -> bool:
@@ -210,6 +249,8 @@ class Drawer:
                 self._cylinder(cmd)
             elif isinstance(cmd, Redraw):
                 self._redraw(cmd)
+            elif isinstance(cmd, DrawFile):
+                self._mesh(cmd)
             else:  # pragma: no cover - parse_commands only yields the types above
                 raise DrawError(f"unsupported command {cmd!r}")
 
@@ -415,6 +456,44 @@ class Drawer:
                     mask |= ((t - t0 >= -half * (1 + TOL)) & (t - t0 < half * (1 - TOL))
                              & (radial <= rad + tol))
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _mesh(self, cmd: DrawFile) -> None:
+        """Triangles of a mesh file as surfaces: per triangle the nodes with signed distance
+        ``-dp/2 <= d < dp/2`` to its plane whose projection lies within dp/2 of the triangle
+        (a closed cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase
+        v5.0.229)."""
+        tri = _mesh_triangles(cmd)
+        tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
+        lat = self.lat
+        self._check_inside(tri.reshape(-1, 3), cmd.path.name)
+        half = 0.5 * lat.dp
+        for t in tri:
+            n = np.cross(t[1] - t[0], t[2] - t[0])
+            norm = np.linalg.norm(n)
+            if norm == 0:
+                continue  # degenerate triangle
+            n /= norm
+            block = lat.bbox_block(t, half)
+            if block is None:
+                continue
+            q = lat.block_points(block).reshape(-1, 3) - t[0]
+            d = q @ n
+            # the nodes whose cell the plane crosses: |d| < dp/2 |n|_1, so a sloped face is
+            # one node thick along every axis (a ramp z = 0.3 x, 1 x 1, gives 11 x 14 nodes)
+            w = half * float(np.abs(n).sum())
+            sel = (d >= -w * (1 + TOL)) & (d < w * (1 - TOL))
+            idx = np.nonzero(sel)[0]
+            if not len(idx):
+                continue
+            u = (t[1] - t[0]) / np.linalg.norm(t[1] - t[0])
+            v = np.cross(n, u)
+            poly = np.stack([(t - t[0]) @ u, (t - t[0]) @ v], axis=1)
+            qq = np.stack([q[idx] @ u, q[idx] @ v], axis=1)
+            inside = points_in_polygon(qq, poly, half * (1 + TOL))
+            mask = np.zeros(len(q), dtype=bool)
+            mask[idx[inside]] = True
+            shape = tuple(sl.stop - sl.start for sl in block)
+            lat.assign_mask(block, mask.reshape(shape), self.st.state, self.st.mk)
 
     def _redraw(self, cmd: Redraw) -> None:
         """Nodes already drawn (of the target kind/mk, in the box, next to the border) take

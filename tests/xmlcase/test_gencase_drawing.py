@@ -137,3 +137,43 @@ def test_fill_reaching_the_domain_limits_warns(tmp_path):
             "</fillpoint>")
     res = generate(load_case(write_case(tmp_path, cmds)))
     assert any("reached the drawing box limits" in w for w in res.case.warnings)
+
+
+def _write_stl(path, binary=True):
+    """A closed cube 0.02..0.52 (12 triangles) and a ramp z = 0.3 x over 1 x 1."""
+    import meshio
+    import numpy as np
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1],
+                  [0, 1, 1]], float) * 0.5 + 0.02
+    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6],
+                  [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    meshio.write(path / "cube.stl", meshio.Mesh(v, [("triangle", f)]), binary=binary)
+    ramp = np.array([[0, 0, 0], [1, 0, 0.3], [1, 1, 0.3], [0, 1, 0]], float)
+    meshio.write(path / "ramp.stl", meshio.Mesh(ramp, [("triangle", np.array([[0, 1, 2],
+                                                                                [0, 2, 3]]))]),
+                 binary=binary)
+
+
+@pytest.mark.parametrize("binary", [True, False])
+@pytest.mark.parametrize("cmds,expected", [
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"/>', {10: 152}),  # the 6^3 shell
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"><drawmove x="0.3" y="0" z="0.1"/>'
+     '<drawscale x="2" y="1" z="1"/></drawfilestl>', {10: 252}),
+    ('<setmkbound mk="0"/><drawfilestl file="ramp.stl"/>', {10: 154}),  # 11 x 14: sloped
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"/><setmkfluid mk="0"/><fillpoint '
+     'x="0.25" y="0.25" z="0.25"><modefill>void</modefill></fillpoint>', {10: 152, 1: 64}),
+])
+def test_drawfilestl_matches_gencase(tmp_path, binary, cmds, expected):
+    # GenCase v5.0.229 count (on the binary STL files; ASCII STL is read the same way here)
+    _write_stl(tmp_path, binary)
+    assert _counts(tmp_path, cmds, {**B3, "c0": 10}) == expected
+
+
+def test_drawfilestl_stays_in_the_case_folder(tmp_path):
+    from xmlcase import CaseError
+
+    for name in ("../x.stl", "/etc/passwd", "missing.stl"):
+        with pytest.raises(CaseError, match="drawfilestl"):
+            load_case(write_case(tmp_path, f'<setmkbound mk="0"/><drawfilestl file="{name}"/>',
+                                 **B3, c0=10))
