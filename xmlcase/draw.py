@@ -17,13 +17,18 @@ import numpy as np
 from xmlcase.commands import (
     Command,
     DrawBox,
+    DrawCylinder,
     DrawExtrude,
+    DrawFile,
     DrawLine,
     DrawPoints,
     DrawPolygon,
     DrawPrism,
+    DrawSphere,
     Fill,
     FillAir,
+    Redraw,
+    SetActive,
     SetDrawMode,
     SetMk,
     ShapeOut,
@@ -36,6 +41,7 @@ from xmlcase.lattice import (
     VOID,
     DrawError,
     Lattice,
+    points_in_polygon,
     select_extrusion,
     select_line,
     select_polygon,
@@ -66,13 +72,21 @@ class DrawState:
 
     state: int = VOID
     mk: int = 0
-    mode: str = "full"
+    #: GenCase's default draw mode is solid (nodes strictly inside a shape; "full" adds the
+    #: surface layer): a box 0..0.9 at dp 0.1 gives nodes 0.1..0.8 without setdrawmode
+    #: (GenCase v5.0.229)
+    mode: str = "solid"
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
     stack: list[np.ndarray] = field(default_factory=list)
     shapeout: str | None = None
     shapes: dict[str, Shapes] = field(default_factory=dict)
     counts: list[tuple[int | None, str, int]] = field(default_factory=list)
     has_mk: bool = False
+    #: ``setactive drawpoints``: false while a drawing only describes shapes (mDBC normals)
+    drawpoints: bool = True
+    saved: np.ndarray | None = None  # matrixsave
+    #: notes for the user (a fill that reached the drawing box limits, ignored commands, ...)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _rotation(angle_deg: float, axis: tuple[float, float, float]) -> np.ndarray:
@@ -96,6 +110,43 @@ def _rotation(angle_deg: float, axis: tuple[float, float, float]) -> np.ndarray:
 def _apply(m: np.ndarray, pts) -> np.ndarray:
     p = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
     return p @ m[:3, :3].T + m[:3, 3]
+
+
+def _mesh_triangles(cmd: DrawFile) -> np.ndarray:
+    """(n, 3, 3) triangles of ``cmd``'s file (polygons fanned into triangles), transformed."""
+    import warnings
+
+    import meshio  # only drawfile* needs it
+
+    try:
+        with warnings.catch_warnings():  # meshio's binary-STL size probe overflows on ASCII
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mesh = meshio.read(cmd.path)
+    except Exception as exc:  # meshio raises many types for a bad file
+        raise DrawError(f"cannot read mesh file {cmd.path.name}: {exc}") from None
+    pts = np.asarray(mesh.points, dtype=np.float64)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    tris = []
+    for block in mesh.cells:
+        conn = np.asarray(block.data)
+        if block.type in ("triangle", "quad", "polygon") and conn.ndim == 2 and conn.shape[1] >= 3:
+            for k in range(1, conn.shape[1] - 1):
+                tris.append(conn[:, [0, k, k + 1]])
+    if not tris:
+        raise DrawError(f"mesh file {cmd.path.name} holds no triangles")
+    tri = pts[np.concatenate(tris)]
+    flat = tri.reshape(-1, 3)
+    for op, vec in cmd.steps:
+        if op == "scale":
+            flat = flat * np.asarray(vec)
+        elif op == "move":
+            flat = flat + np.asarray(vec)
+        else:  # rotate about x, then y, then z (degrees)
+            for ax, ang in zip(((1, 0, 0), (0, 1, 0), (0, 0, 1)), vec, strict=True):
+                if ang:
+                    flat = _apply(_rotation(ang, ax), flat)
+    return flat.reshape(-1, 3, 3)
 
 
 def _is_axis_aligned(m: np.ndarray) -> bool:
@@ -156,6 +207,13 @@ class Drawer:
         elif isinstance(cmd, ShapeOut):
             st.shapeout = cmd.file
             st.shapes.setdefault(cmd.file, Shapes())
+        elif isinstance(cmd, SetActive):
+            if cmd.drawpoints is not None:
+                st.drawpoints = cmd.drawpoints
+            if cmd.reset:  # resetdraw: GenCase's defaults again (solid mode, no mk chosen)
+                st.mode, st.has_mk, st.state, st.mk = "solid", False, VOID, 0
+        elif not st.drawpoints:
+            return  # setactive drawpoints="false": the shape makes no particle
         else:
             if not st.has_mk:
                 raise DrawError(f"{type(cmd).__name__} before any setmkfluid/setmkbound/"
@@ -185,6 +243,14 @@ class Drawer:
                 self._extrude(cmd)
             elif isinstance(cmd, Fill):
                 self._fill(cmd)
+            elif isinstance(cmd, DrawSphere):
+                self._sphere(cmd)
+            elif isinstance(cmd, DrawCylinder):
+                self._cylinder(cmd)
+            elif isinstance(cmd, Redraw):
+                self._redraw(cmd)
+            elif isinstance(cmd, DrawFile):
+                self._mesh(cmd)
             else:  # pragma: no cover - parse_commands only yields the types above
                 raise DrawError(f"unsupported command {cmd!r}")
 
@@ -197,7 +263,19 @@ class Drawer:
         elif cmd.op == "scale":
             st.matrix = st.matrix @ np.diag([*cmd.vec, 1.0])
         elif cmd.op == "rotate":
-            st.matrix = st.matrix @ _rotation(cmd.angle, cmd.vec)
+            rot = _rotation(cmd.angle, cmd.vec)
+            if cmd.center != (0.0, 0.0, 0.0):  # rotateline: about an axis through center
+                t, back = np.eye(4), np.eye(4)
+                t[:3, 3] = cmd.center
+                back[:3, 3] = [-v for v in cmd.center]
+                rot = t @ rot @ back
+            st.matrix = st.matrix @ rot
+        elif cmd.op == "save":
+            st.saved = st.matrix.copy()
+        elif cmd.op == "load":
+            if st.saved is None:
+                raise DrawError("matrixload without a matrixsave before it")
+            st.matrix = st.saved.copy()
         elif cmd.op == "reset":
             st.matrix = np.eye(4)
         elif cmd.op == "push":
@@ -219,9 +297,27 @@ class Drawer:
 
     # -- primitives --------------------------------------------------------------------------
     def _box(self, cmd: DrawBox) -> None:
+        for v in cmd.layers:
+            self._box_layer(cmd, v * self.lat.dp)
+
+    def _box_layer(self, cmd: DrawBox, grow: float) -> None:
         st, lat = self.st, self.lat
-        p0 = np.asarray(cmd.point, dtype=np.float64)
-        size = np.asarray(cmd.size, dtype=np.float64)
+        p0 = np.asarray(cmd.point, dtype=np.float64).copy()
+        size = np.asarray(cmd.size, dtype=np.float64).copy()
+        if grow:
+            # a layer grows the box outwards on the sides of its drawn faces only (every side
+            # of a solid box): GenCase v5.0.229, 2-D bottom|left|right 1 x 1 at dp 0.1 with
+            # vdp 0,1,2 gives 31 + 35 + 39 nodes
+            for f, (ax, side) in _FACE_AXIS.items():
+                if cmd.faces and f not in cmd.faces:
+                    continue
+                if lat.dim == 2 and ax == 1:
+                    continue
+                size[ax] += grow
+                if side == 0:
+                    p0[ax] -= grow
+        if np.any(size < 0):
+            return  # a negative layer larger than the box: nothing left to draw
         corners_local = np.array([[p0[0] + size[0] * (c >> 0 & 1), p0[1] + size[1] * (c >> 1 & 1),
                                    p0[2] + size[2] * (c >> 2 & 1)] for c in range(8)])
         corners = _apply(st.matrix, corners_local)
@@ -249,7 +345,10 @@ class Drawer:
             solid = False
         if _is_axis_aligned(st.matrix):
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            ranges = [lat.index_range(ax, lo[ax], hi[ax]) for ax in range(3)]
+            ranges = [lat.nearest_range(ax, lo[ax], hi[ax]) for ax in range(3)]
+            if solid and st.mode == "solid":
+                # solid mode: full minus the surface layer, one node in from each side
+                ranges = [lat.inner_range(ax, lo[ax], hi[ax]) for ax in range(3)]
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
@@ -276,7 +375,10 @@ class Drawer:
         scale = np.linalg.norm(st.matrix[:3, :3], axis=0)  # world length of local unit axes
         tol = TOL * lat.dp / scale
         lo_l, hi_l = p0, p0 + size
-        inside = np.all((q >= lo_l - tol) & (q <= hi_l + tol), axis=1)
+        # full mode: the box and its surface layer, nodes within dp/2 outside, as for an
+        # axis-aligned box (whose corners go to the nearest node)
+        grow = half * (1 + TOL) / scale if st.mode == "full" else tol
+        inside = np.all((q >= lo_l - grow) & (q <= hi_l + grow), axis=1)
         if solid:
             self.lat.assign_mask(block, inside.reshape(shape), st.state, st.mk)
             return
@@ -291,6 +393,147 @@ class Drawer:
                 ok &= (q[:, a] >= lo_l[a] - tol[a]) & (q[:, a] <= hi_l[a] + tol[a])
             mask |= ok
         self.lat.assign_mask(block, mask.reshape(shape), st.state, st.mk)
+
+    def _sphere(self, cmd: DrawSphere) -> None:
+        """Ball: nodes with ``|p - c| <= r``; face mode: the layer ``r - dp/2 <= |p - c| <
+        r + dp/2``."""
+        lat = self.lat
+        c = _apply(self.st.matrix, [cmd.center])[0]
+        scale = float(np.cbrt(abs(np.linalg.det(self.st.matrix[:3, :3]))))
+        rad = cmd.radius * scale
+        self._check_inside(np.stack([c - rad, c + rad]), "drawsphere")
+        block = lat.bbox_block(np.stack([c - rad, c + rad]), 0.5 * lat.dp)
+        if block is None:
+            return
+        p = lat.block_points(block)
+        d = np.linalg.norm(p - c, axis=-1)
+        half = 0.5 * lat.dp
+        if self.st.mode == "face":
+            mask = (d >= rad - half * (1 + TOL)) & (d < rad + half * (1 - TOL))
+        elif self.st.mode == "full":
+            # full: the ball and its surface layer, nodes within dp/2 outside (r = 5 dp gives
+            # 739 nodes, a ball of 5.5 dp; GenCase v5.0.229)
+            mask = d <= rad + half * (1 + TOL)
+        else:
+            mask = d <= rad + TOL * lat.dp
+        lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _cylinder(self, cmd: DrawCylinder) -> None:
+        """Solid cylinder (full/solid, nothing masked) or its faces: the side layer within dp/2
+        of the radius, caps one layer thick at each end."""
+        lat = self.lat
+        p1, p2 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        axis = p2 - p1
+        length = float(np.linalg.norm(axis))
+        if length == 0:
+            raise DrawError("drawcylinder: the two points coincide")
+        ea = axis / length
+        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
+        rad = cmd.radius * scale
+        ends = np.stack([p1 - rad, p1 + rad, p2 - rad, p2 + rad])
+        self._check_inside(ends, "drawcylinder")
+        half = 0.5 * lat.dp
+        block = lat.bbox_block(ends, half)
+        if block is None:
+            return
+        q = lat.block_points(block) - p1
+        t = q @ ea
+        radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
+        tol = TOL * lat.dp
+        solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
+        if solid:
+            # full: the cylinder and its surface layer (radius + dp/2: r = 5 dp, length 10 dp
+            # gives 11 x 97 = 1067 nodes; GenCase v5.0.229)
+            grow = half * (1 + TOL) if self.st.mode == "full" else tol
+            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + grow)
+        else:
+            mask = np.zeros(t.shape, dtype=bool)
+            if "side" in cmd.faces:
+                mask |= ((t >= -tol) & (t <= length + tol) & (radial >= rad - half * (1 + TOL))
+                         & (radial < rad + half * (1 - TOL)))
+            for face, t0 in (("bottom", 0.0), ("top", length)):
+                if face in cmd.faces:
+                    mask |= ((t - t0 >= -half * (1 + TOL)) & (t - t0 < half * (1 - TOL))
+                             & (radial <= rad + tol))
+        lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _mesh(self, cmd: DrawFile) -> None:
+        """Triangles of a mesh file as surfaces: per triangle the nodes with signed distance
+        ``-dp/2 <= d < dp/2`` to its plane whose projection lies within dp/2 of the triangle
+        (a closed cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase
+        v5.0.229)."""
+        tri = _mesh_triangles(cmd)
+        tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
+        lat = self.lat
+        self._check_inside(tri.reshape(-1, 3), cmd.path.name)
+        half = 0.5 * lat.dp
+        for t in tri:
+            n = np.cross(t[1] - t[0], t[2] - t[0])
+            norm = np.linalg.norm(n)
+            if norm == 0:
+                continue  # degenerate triangle
+            n /= norm
+            block = lat.bbox_block(t, half)
+            if block is None:
+                continue
+            q = lat.block_points(block).reshape(-1, 3) - t[0]
+            d = q @ n
+            # the nodes whose cell the plane crosses: |d| < dp/2 |n|_1, so a sloped face is
+            # one node thick along every axis (a ramp z = 0.3 x, 1 x 1, gives 11 x 14 nodes)
+            w = half * float(np.abs(n).sum())
+            sel = (d >= -w * (1 + TOL)) & (d < w * (1 - TOL))
+            idx = np.nonzero(sel)[0]
+            if not len(idx):
+                continue
+            u = (t[1] - t[0]) / np.linalg.norm(t[1] - t[0])
+            v = np.cross(n, u)
+            poly = np.stack([(t - t[0]) @ u, (t - t[0]) @ v], axis=1)
+            qq = np.stack([q[idx] @ u, q[idx] @ v], axis=1)
+            inside = points_in_polygon(qq, poly, half * (1 + TOL))
+            mask = np.zeros(len(q), dtype=bool)
+            mask[idx[inside]] = True
+            shape = tuple(sl.stop - sl.start for sl in block)
+            lat.assign_mask(block, mask.reshape(shape), self.st.state, self.st.mk)
+
+    def _redraw(self, cmd: Redraw) -> None:
+        """Nodes already drawn (of the target kind/mk, in the box, next to the border) take
+        the current kind and mk."""
+        lat = self.lat
+        region = (slice(0, lat.shape[0]), slice(0, lat.shape[1]), slice(0, lat.shape[2]))
+        if cmd.box is not None:
+            # the box's inner nodes (GenCase v5.0.229: redrawbox 0..1 x 0..0.5 at dp 0.1 takes
+            # x 0.1..0.9, z 0.1..0.4)
+            p0 = np.asarray(cmd.box[0], dtype=np.float64)
+            corners = _apply(self.st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
+        kind, mk = cmd.target
+        sub_s, sub_m = lat.state[region], lat.mk[region]
+        if kind is None:
+            # <redraw/> takes every node; <redrawbox> without mk only the void ones
+            # (GenCase v5.0.229)
+            target = np.ones(sub_s.shape, dtype=bool) if cmd.box is None else sub_s == VOID
+        else:
+            target = sub_s == _STATE[kind]
+        if mk is not None:
+            target &= sub_m == mk
+        if cmd.near is None:
+            lat.assign_mask(region, target, self.st.state, self.st.mk)
+            return
+        from scipy import ndimage  # imported here: only redrawnear needs it
+
+        times, bkind, bmk = cmd.near
+        struct = ndimage.generate_binary_structure(3, 3)
+        for _ in range(times):
+            # the border is read afresh: redrawn nodes extend it only when they match it
+            border = sub_s == _STATE[bkind]
+            if bmk is not None:
+                border &= sub_m == bmk
+            grow = ndimage.binary_dilation(border, structure=struct) & target
+            if not grow.any():
+                break
+            lat.assign_mask(region, grow, self.st.state, self.st.mk)
+            target &= ~grow
 
     def _polygon(self, cmd: DrawPolygon) -> None:
         pts = _apply(self.st.matrix, cmd.points)
@@ -382,7 +625,7 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.index_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
             if not all(region[ax].start <= sidx[ax] < region[ax].stop for ax in range(3)):
                 raise DrawError("fillbox seed point is outside the fill box")
         codes = [_STATE[m] for m in cmd.modes]
@@ -396,3 +639,11 @@ class Drawer:
         labels, _ = ndimage.label(passable, structure=ndimage.generate_binary_structure(3, 1))
         mask = labels == labels[local_seed]
         lat.assign_mask(region, mask, st.state, st.mk)
+        if cmd.box is None:
+            axes = [0, 2] if lat.dim == 2 else [0, 1, 2]
+            hit = [f"{'xyz'[ax]}{'min' if end == 0 else 'max'}" for ax in axes
+                   for end in (0, -1) if np.take(mask, end, axis=ax).any()]
+            if hit:
+                st.warnings.append(
+                    f"line {cmd.line}: the fill from {tuple(float(v) for v in seed)} reached "
+                    f"the drawing box limits ({', '.join(hit)}): the drawing may leak")

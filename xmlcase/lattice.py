@@ -1,8 +1,8 @@
 """The particle lattice and the drawing primitives of gencase (vectorised numpy).
 
 Particles sit on the nodes ``origin + (i, j, k) dp`` inside the drawing box ``pointmin..pointmax``
-(the lattice origin is ``pointref``, default ``(0, 0, 0)``; 2-D cases have the single plane
-``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an mk; every drawing
+(the lattice origin is ``pointref``, else ``pointmin``, as in GenCase; 2-D cases have the single
+plane ``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an mk; every drawing
 overwrites the nodes it selects, so **the later drawing wins** where drawings overlap, as in
 DualSPHysics' GenCase.
 
@@ -55,13 +55,18 @@ class Lattice:
         cls, dp: float, pointmin: Vec3, pointmax: Vec3, origin: Vec3 | None, dim: int
     ) -> Lattice:
         """Lattice of the nodes inside ``pointmin..pointmax``."""
-        o = np.array(origin if origin is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+        o = np.array(origin if origin is not None else pointmin, dtype=np.float64)
         if dim == 2:
             o[1] = pointmin[1]
         pmin = np.asarray(pointmin, dtype=np.float64)
         pmax = np.asarray(pointmax, dtype=np.float64)
         lo = np.ceil((pmin - o) / dp - TOL).astype(np.int64)
         hi = np.floor((pmax - o) / dp + TOL).astype(np.int64)
+        if origin is None:
+            # GenCase's drawing box holds floor((pmax - pmin) / dp) nodes per axis: the node
+            # on (or just below) pointmax is not part of it (3-D dam break, dp 0.0085:
+            # x -0.05..2 gives 241 nodes, not 242; GenCase v5.0.229)
+            hi = lo + np.maximum(np.floor((pmax - pmin) / dp + TOL).astype(np.int64) - 1, 0)
         if dim == 2:
             lo[1] = hi[1] = 0
         shape = tuple(int(v) for v in np.maximum(hi - lo + 1, 0))
@@ -80,6 +85,28 @@ class Lattice:
         i0 = math.ceil((a - self.origin[axis]) / self.dp - t) - self.lo[axis]
         i1 = math.floor((b - self.origin[axis]) / self.dp + t) - self.lo[axis] + 1
         return max(i0, 0), min(i1, self.shape[axis])
+
+    def nearest_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
+        """Node slice ``[i0, i1)`` from the node nearest ``a`` to the node nearest ``b``.
+
+        GenCase places a drawn box on the lattice by rounding its corners to the nearest node,
+        so a box edge 0.06 dp short of a node row still takes that row (the obstacle of
+        DualSPHysics' 3-D dam break: face y 0.24-0.36 at dp 0.0085 gets the 15 rows
+        y 0.239-0.358).
+        """
+        i0 = math.floor((a - self.origin[axis]) / self.dp + 0.5) - self.lo[axis]
+        i1 = math.floor((b - self.origin[axis]) / self.dp + 0.5) - self.lo[axis] + 1
+        return max(i0, 0), min(i1, self.shape[axis])
+
+    def inner_range(self, axis: int, a: float, b: float) -> tuple[int, int]:
+        """:meth:`nearest_range` less its first and last node (a single-node axis, the y of a
+        2-D case, is kept): the nodes strictly inside a box, as GenCase's solid draw mode,
+        ``fillbox`` and ``redrawbox`` take them (GenCase v5.0.229: fillbox z 0..0.5 at dp
+        0.125 fills 0.125..0.375; a top ``-1 + 1.66`` leaves the row 0.66 empty)."""
+        i0, i1 = self.nearest_range(axis, a, b)
+        if self.shape[axis] == 1 and self.dim == 2:
+            return i0, i1
+        return max(i0 + 1, 0), min(i1 - 1, self.shape[axis])
 
     def layer_index(self, axis: int, c: float) -> int | None:
         """The node layer along ``axis`` with ``-dp/2 <= node - c < dp/2`` (None if outside)."""
