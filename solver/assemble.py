@@ -369,4 +369,8 @@ def make_stepper(st):
         from solver.inflow import ZoneRunner
 
         stepper.zones = ZoneRunner(st)
+    if f.motion:
+        from solver.motion import MotionRunner
+
+        stepper.motion = MotionRunner(st)
     return stepper

@@ -71,6 +71,10 @@ class RunConfig:
     inout_zones: tuple = ()
     #: ``<memoryresize size0 size>``: growth factors of the particle arrays
     inout_memory_resize: tuple[float, float] = (2.0, 4.0)
+    #: ``<motion>`` (``xmlcase.motion.Motion``; None without) and (mkbound, global mk) of each
+    #: of its real objects
+    motion: Any = None
+    motion_mks: tuple[tuple[int, int], ...] = ()
 
     @property
     def dim(self) -> int:
@@ -98,8 +102,9 @@ class RunConfig:
         return self.dt_min if self.dt_min > 0 else self.coef_dt_min * self.h / self.c_max
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (features as names)."""
-        d = asdict(self)
+        """JSON-ready dict (features as names; the motion as its moving mks)."""
+        d = asdict(replace(self, motion=None))
+        d["motion"] = [gmk for _, gmk in self.motion_mks] if self.motion is not None else None
         d["features"] = self.features.as_dict()
         d["c0"] = self.c0
         return d
@@ -142,6 +147,7 @@ def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | Non
         if getattr(par, key, None) is not None:
             unsupported.append("periodic boundaries")
             break
+    _refuse_blocks(case)
     if unsupported:
         raise ConfigError(f"{case.source}: not implemented in the solver yet: "
                           + "; ".join(dict.fromkeys(unsupported)))
@@ -150,6 +156,9 @@ def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | Non
             raise ConfigError(f"{case.source}: constant {key!r} is not resolved; run gencase first")
     two_phase = _two_phase_constants(case)
     inout_zones, inout_resize = _inout_zones(case)
+    motion = getattr(case, "motion", None)
+    if motion is not None and not motion.refs:
+        motion = None  # only virtual objects: nothing moves
     try:
         features = Features(
             dim=int(case.dim),
@@ -162,6 +171,7 @@ def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | Non
             tensile_correction=int(par.kernel) == int(Kernel.CUBIC),
             two_phase=None if two_phase is None else TwoPhaseModel.MOKOS2015,
             inflow=Inflow(zones=len(inout_zones)) if inout_zones else None,
+            motion=motion is not None,
         )
     except (FeatureError, ValueError) as exc:
         raise ConfigError(f"{case.source}: {exc}") from None
@@ -198,8 +208,21 @@ def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | Non
         two_phase=two_phase,
         inout_zones=inout_zones,
         inout_memory_resize=inout_resize,
+        motion=motion,
+        motion_mks=() if motion is None else tuple(
+            (ref, case.mkconfig.global_mk("bound", ref)) for ref in motion.refs),
     )
     return apply_overrides(cfg, overrides)
+
+
+def _refuse_blocks(case: Any) -> None:
+    """``<floatings>`` (floating bodies) are not simulated: refuse rather than hold them fixed."""
+    root = getattr(case, "root", None)
+    el = root.find("casedef/floatings") if root is not None else None
+    if el is not None and (el.get("active") or "true").strip().lower() not in ("false", "0"):
+        raise ConfigError(f"{case.source}:{el.sourceline}: <floatings> (floating bodies) is not "
+                          "implemented in the solver; remove the block (its bodies then stay "
+                          "fixed boundaries) or give them a <motion>")
 
 
 def _two_phase_constants(case: Any) -> TwoPhaseConstants | None:

@@ -57,6 +57,9 @@ class Features:
     two_phase : TwoPhaseModel or None
         Air-water two-phase model (``solver.multiphase``); ``None`` for a single-phase case,
         which then compiles and allocates nothing of it.
+    motion : bool
+        Boundaries with prescribed motion (ptype 2, ``solver.motion``); a case without
+        ``<motion>`` never imports it.
     shifting :
         Slot for later physics; ``None`` means off (the only value supported today).
     """
@@ -72,6 +75,7 @@ class Features:
     shifting: None = None
     inflow: Inflow | None = None
     two_phase: TwoPhaseModel | None = None
+    motion: bool = False
 
     def __post_init__(self) -> None:
         if self.dim not in (2, 3):

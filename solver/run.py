@@ -426,6 +426,8 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
     kinds = set(np.unique(pset.ptype).tolist()) - {0, 1}
     if cfg.features.inflow is not None:
         kinds -= {3}  # inlet/outlet buffers (solver.inflow)
+    if cfg.features.motion:
+        kinds -= {2}  # moving boundaries (solver.motion)
     if kinds:
         raise ConfigError(f"{pset_path}: particle types {sorted(kinds)} (moving boundaries, "
                           "inlet buffers) are not supported by the solver yet")

@@ -46,6 +46,8 @@ class Stepper:
         self.cell_inv = float(st.cst[C_CELL_INV])
         #: inlet/outlet zones (``solver.inflow.ZoneRunner``), set by ``solver.assemble``
         self.zones = None
+        #: prescribed motion (``solver.motion.MotionRunner``), set by ``solver.assemble``
+        self.motion = None
 
     def sort(self, st: State) -> None:
         """Sort particles by cell, dropping excluded ones past ``st.n``.
@@ -114,6 +116,8 @@ class VerletStepper(Stepper):
         a = st.arrays
         verlet_update(st.n, euler, dt, a["pos"], a["vel"], a["rho"], a["vel_m1"], a["rho_m1"],
                       a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
+        if self.motion is not None:
+            self.motion.move(st, dt)
         if self.zones is not None:
             self.zones.after_update(st, dt)
         return self.finish(st, dt)
@@ -135,6 +139,8 @@ class SymplecticStepper(Stepper):
         dt_c = self.time_step(st)
         symplectic_corr(st.n, dt, a["pos"], a["vel"], a["rho"], a["pos_pre"], a["vel_pre"],
                         a["rho_pre"], a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
+        if self.motion is not None:
+            self.motion.move(st, dt)
         if self.zones is not None:
             self.zones.after_update(st, dt)
         st.dt_pre = min(dt_p, dt_c)

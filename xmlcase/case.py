@@ -22,6 +22,7 @@ from xmlcase.commands import Command, FillAir, parse_commands
 from xmlcase.constants import Constants
 from xmlcase.errors import CaseError
 from xmlcase.inout import InOut, parse_inout, validate_inout
+from xmlcase.motion import Motion, parse_motion
 from xmlcase.parameters import Parameters, parse_parameters
 from xmlcase.phases import Phases, parse_phases, parse_resolved_phases
 from xmlcase.xmlread import Reader, parse_bytes, parse_file
@@ -71,7 +72,7 @@ class InitialVelocity:
 class MkBlock:
     """One ``<execution><particles>`` block of a resolved case."""
 
-    kind: str  # "fixed" | "fluid"
+    kind: str  # "fixed" | "moving" | "fluid"
     mk: int  # global MK
     mkrel: int  # mkbound / mkfluid
     begin: int
@@ -105,6 +106,8 @@ class Case:
     inout: InOut | None = None
     #: air phases of a two-phase case (None when single-phase; :mod:`xmlcase.phases`)
     phases: Phases | None = None
+    #: prescribed motion of boundary objects (None without ``<motion>``; :mod:`xmlcase.motion`)
+    motion: Motion | None = None
 
     @property
     def resolved(self) -> bool:
@@ -168,7 +171,7 @@ def load_case(
     allowed_casedef = {"constantsdef", "mkconfig", "geometry", "initials", "predefinition",
                        "floatings", "motion", "normals", "properties", "phases"}
     for c in r.children(casedef, allowed_casedef):
-        if c.tag in ("floatings", "motion", "normals", "properties"):
+        if c.tag in ("floatings", "normals", "properties"):
             raise r.error(c, f"<{c.tag}> is not supported by stepsph",
                           expected="fixed boundaries and fluid only (remove the block)")
     for pre in [r.child(casedef, "predefinition")]:
@@ -184,6 +187,7 @@ def load_case(
     geometry, commands = _parse_geometry(r, geo_el, dp)
     dim = 2 if geometry.pointmin[1] == geometry.pointmax[1] else 3
     initials = _parse_initials(r, r.child(casedef, "initials"), mkconfig)
+    motion = parse_motion(r, r.child(casedef, "motion"))
 
     allowed_exec = {"special", "parameters", "particles", "constants", "phases"}
     for _ in r.children(execution, allowed_exec):
@@ -232,6 +236,7 @@ def load_case(
         constants_def=ctes_def,
         inout=inout,
         phases=phases,
+        motion=motion,
     )
 
 
@@ -386,11 +391,12 @@ def _parse_resolved_constants(r: Reader, el: etree._Element, ctes: Constants) ->
 def _parse_particles(r: Reader, el: etree._Element) -> tuple[MkBlock, ...]:
     out = []
     for c in r.children(el, {"fixed", "fluid", "moving", "floating"}):
-        if c.tag not in ("fixed", "fluid"):
+        if c.tag not in ("fixed", "moving", "fluid"):
             raise r.error(c, f"<{c.tag}> particles are not supported by stepsph")
         rel = "mkfluid" if c.tag == "fluid" else "mkbound"
         r.check_attrs(c, {rel, "mk", "begin", "count", "property"}
-                      | ({"inoutzone"} if c.tag == "fluid" else set()))
+                      | ({"inoutzone"} if c.tag == "fluid" else set())
+                      | ({"refmotion"} if c.tag == "moving" else set()))
         out.append(MkBlock(
             kind=c.tag,
             mk=r.get_int(c, "mk", required=True, minimum=0),  # type: ignore[arg-type]

@@ -31,7 +31,7 @@ from xmlcase.buffers import ZoneFill, fill_buffers
 from xmlcase.case import Case, MkBlock, resolve_constants
 from xmlcase.draw import Drawer, DrawState
 from xmlcase.errors import CaseError
-from xmlcase.fileio import atomic_write_text
+from xmlcase.fileio import atomic_write_bytes, atomic_write_text
 from xmlcase.inout import RhopMode
 from xmlcase.lattice import BOUND, FLUID, DrawError, Lattice
 from xmlcase.particleset import ParticleSet, ParticleType, write_particleset
@@ -56,7 +56,7 @@ class GenResult:
     def summary(self) -> dict[str, Any]:
         """The ``NAME.gencase.json`` content."""
         c = self.case.constants
-        bound = self.pset.count(ParticleType.FIXED)
+        bound = self.pset.count(ParticleType.FIXED) + self.pset.count(ParticleType.MOVING)
         fluid = self.pset.count(ParticleType.FLUID)
         buffer = self.pset.count(ParticleType.BUFFER)
         mk = {str(b.mk): b.count for b in self.blocks}
@@ -72,6 +72,7 @@ class GenResult:
             "bound": bound,
             "fluid": fluid,
             "buffer": buffer,
+            "moving": self.pset.count(ParticleType.MOVING),
             "air": int(np.count_nonzero(self.pset.phase)) if self.pset.phase is not None else 0,
             "mk": mk,
             "blocks": [
@@ -142,18 +143,22 @@ def generate(case: Case) -> GenResult:
         case = dataclasses.replace(case, inout=inout)
     t_draw = time.perf_counter()
 
-    # particles: boundaries first, then fluid; one contiguous block per mk, grid order inside
+    # particles: fixed boundaries first, then moving ones (mkbound of a <motion> objreal, as
+    # GenCase orders them), then fluid; one contiguous block per mk, grid order inside
     mkc = case.mkconfig
     block_idx: list[np.ndarray] = []
     blocks: list[MkBlock] = []
     begin = 0
-    for state, kind in ((BOUND, "fixed"), (FLUID, "fluid")):
+    moving = set(case.motion.refs) if case.motion is not None else set()
+    for state, kind in ((BOUND, "fixed"), (BOUND, "moving"), (FLUID, "fluid")):
         smask = lat.state == state
         present = np.nonzero(np.bincount(lat.mk[smask], minlength=1))[0]
         if not smask.any():
             continue
         for mkrel in present:
             mkrel = int(mkrel)
+            if state == BOUND and (mkrel in moving) != (kind == "moving"):
+                continue
             limit = mkc.fluidcount if state == FLUID else mkc.boundcount
             if mkrel >= limit:
                 raise CaseError(
@@ -177,7 +182,14 @@ def generate(case: Case) -> GenResult:
     if n == 0:
         raise CaseError("the case generates no particles", file=case.source,
                         element="mainlist", expected="drawings inside pointmin..pointmax")
-    nbound = sum(b.count for b in blocks if b.kind == "fixed")
+    nbound = sum(b.count for b in blocks if b.kind in ("fixed", "moving"))
+    if moving:
+        drawn = {b.mkrel for b in blocks if b.kind == "moving"}
+        idle = sorted(moving - drawn)
+        if idle:
+            case = dataclasses.replace(case, warnings=case.warnings + (
+                f"{case.source}: <motion> objreal ref={idle} moves no particles (no boundary "
+                "drawn with that mkbound)",))
 
     # constants from the fluid's z-extent (read off the lattice: no particle arrays needed)
     nx, ny, nz = lat.shape
@@ -234,6 +246,9 @@ def generate(case: Case) -> GenResult:
     rho = np.full(n, ctes.rhop0, dtype=np.float64)
     ptype = np.full(n, ParticleType.FLUID, dtype=np.uint8)
     ptype[:nbound] = ParticleType.FIXED
+    for blk in blocks:
+        if blk.kind == "moving":
+            ptype[blk.begin:blk.begin + blk.count] = ParticleType.MOVING
     mk = np.empty(n, dtype=np.uint16)
     big = max((b.count for b in blocks if b.zone is None), default=1)
     ibuf = np.empty(big, dtype=np.int64)  # reused scratch: fewer fresh pages per block
@@ -410,10 +425,13 @@ def write_outputs(
     out: dict[str, Path] = {}
     t0 = time.perf_counter()
     out["xml"] = write_resolved(outdir / f"{name}.xml", res.case, res.blocks, overrides=overrides)
+    if res.case.motion is not None:
+        # motion data files go beside the resolved case, where its relative names point
+        _copy_motion_files(res.case, outdir)
     out["particles"] = write_particleset(outdir / f"{name}.particles.npz", res.pset)
     t1 = time.perf_counter()
     p = res.pset
-    nb = p.count(ParticleType.FIXED)
+    nb = p.count(ParticleType.FIXED) + p.count(ParticleType.MOVING)
     arrays = preview_arrays(p) if save & {"vtkall", "vtkbound", "vtkfluid"} else {}
     for key, suffix, sel in (("vtkall", "All", slice(None)), ("vtkbound", "Bound", slice(0, nb)),
                              ("vtkfluid", "Fluid", slice(nb, None))):
@@ -437,6 +455,23 @@ def write_outputs(
     return out
 
 
+def _copy_motion_files(case: Case, outdir: Path) -> None:
+    """Copy the data files of ``<motion>`` movements (``mvrectfile``/``mvrotfile``) whose
+    names are relative into ``outdir`` under the same relative name."""
+    assert case.motion is not None
+    base = Path(case.source).parent
+    for src in case.motion.files:
+        try:
+            rel = src.relative_to(base)
+        except ValueError:
+            continue  # an absolute name: read from where it is
+        dst = outdir / rel
+        if dst.resolve() == src.resolve():
+            continue
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(dst, src.read_bytes())
+
+
 def format_summary(summary: Mapping[str, Any]) -> str:
     """Human-readable gencase report (counts per MK and type, dp, h, c0, B, masses)."""
     lines = [f"Case {summary['name']} ({summary['dim']}-D)"]
@@ -444,6 +479,7 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         kind = "Fluid" if b["type"] == "fluid" else "Bound"
         rel = "mkfluid" if b["type"] == "fluid" else "mkbound"
         extra = f" (inout zone {b['zone']} buffer)" if "zone" in b else ""
+        extra += " (moving)" if b["type"] == "moving" else ""
         lines.append(f"  {kind:5s} MK={b['mk']:<5d} ({rel}={b['mkrel']}): {b['count']:,} "
                      f"particles{extra}")
     buf = summary.get("buffer", 0)

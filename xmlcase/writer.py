@@ -83,6 +83,9 @@ def resolved_tree(
                  "count": str(b.count)}
         if b.zone is not None:
             attrs["inoutzone"] = str(b.zone)
+        if b.kind == "moving":  # GenCase's index of the moving object
+            attrs["refmotion"] = str(sum(1 for o in blocks[:blocks.index(b)]
+                                         if o.kind == "moving"))
         parts.append(etree.Element(b.kind, **attrs))
     _write_zsurf(root, case)
     old = execution.find("phases")
