@@ -46,7 +46,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from xmlcase.errors import CaseError
+from xmlcase.errors import CaseError, nearest
 from xmlcase.xmlread import Reader
 
 Vec3 = tuple[float, float, float]
@@ -193,7 +193,8 @@ def _object_children(r: Reader, el: etree._Element, *, top: bool) -> Iterator[et
                           "stepsph", expected="one of " + ", ".join(MOVEMENTS))
         if c.tag not in allowed:
             raise r.error(c, f"unknown element inside <{el.tag}>",
-                          expected="one of " + ", ".join(sorted(allowed)))
+                          expected="one of " + ", ".join(sorted(allowed)),
+                          suggestion=nearest(c.tag, allowed))
         if top or c.tag in ("obj", "objreal"):
             yield c
 
