@@ -21,7 +21,8 @@ plus ``ref``: the object translates, without turning, with the point ``ref`` tha
 the axis), ``mvrectsinu`` (``freq``, ``ampl``, optional ``phase``, per axis), ``mvrotsinu`` and
 ``mvcirsinu`` (``freq v``, ``ampl v``, optional ``phase v``; without ``phase`` the phase the
 previous movement reached), ``mvrectfile`` (alias ``mvfile``; ``<file name fields fieldtime
-fieldx fieldy fieldz/>``: positions over time, linear in between) and ``mvrotfile`` (``<file
+fieldx fieldy fieldz/>``: positions over time, linear in between; GenCase reads ``mvpredef``
+the same way) and ``mvrotfile`` (``<file
 name/>`` of time and angle, ``axisp1``, ``axisp2``), ``mvnull``. ``duration`` < 0 makes a movement
 instantaneous (applied at once as if it lasted ``-duration``); ``next`` chains movements of the
 same object (a cycle repeats for ever, or until the ``begin``'s ``finish``).
@@ -54,12 +55,13 @@ ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 #: movement tags GenCase reads, by the element holding each one's parameters
 MOVEMENTS = ("wait", "mvrect", "mvrectace", "mvrot", "mvrotace", "mvcir", "mvcirace",
-             "mvrectsinu", "mvrotsinu", "mvcirsinu", "mvrectfile", "mvfile", "mvrotfile",
-             "mvnull")
+             "mvrectsinu", "mvrotsinu", "mvcirsinu", "mvrectfile", "mvfile", "mvpredef",
+             "mvrotfile", "mvnull")
+#: other names GenCase reads as ``mvrectfile``
+RECTFILE_ALIASES = ("mvfile", "mvpredef")
 #: movements GenCase reads that stepsph does not implement
 NOT_IMPLEMENTED = {"mvrotadvfile": "Euler-angle rotation from a file",
-                   "mvpathfile": "path (position and Euler angles) from a file",
-                   "mvpredef": "predefined motion file"}
+                   "mvpathfile": "path (position and Euler angles) from a file"}
 #: data files larger than this are refused (DualSPHysics' own motion files are a few MB)
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
@@ -68,14 +70,14 @@ MAX_FILE_BYTES = 64 * 1024 * 1024
 class Movement:
     """One movement of an object, in SI units with angles in radians.
 
-    ``kind`` is the tag (``mvfile`` is stored as ``mvrectfile``). Which fields matter depends
-    on it: ``vel``/``ace`` (rectilinear, m/s and m/s^2), ``velini`` (None: the velocity the
-    previous movement ended with), ``angvel``/``angace``/``angvelini`` (rotation and circular,
-    rad/s and rad/s^2), ``axis`` (two points), ``ref`` (circular), ``freq``/``ampl``/``phase``
-    (sinusoidal: per axis for ``mvrectsinu`` (m), the first component otherwise (rad); phase
-    None: continue the previous movement's phase), ``times``/``values`` (from a file: per row
-    the position (x, y, z), or the angle in the first component) and ``fields`` (which of x, y,
-    z the file gives).
+    ``kind`` is the tag (``mvfile`` and ``mvpredef`` are stored as ``mvrectfile``). Which
+    fields matter depends on it: ``vel``/``ace`` (rectilinear, m/s and m/s^2), ``velini``
+    (None: the velocity the previous movement ended with), ``angvel``, ``angace`` and
+    ``angvelini`` (rotation and circular, rad/s and rad/s^2), ``axis`` (two points), ``ref``
+    (circular), ``freq``/``ampl``/``phase`` (sinusoidal: per axis for ``mvrectsinu`` (m), the
+    first component otherwise (rad); phase None: continue the previous movement's phase),
+    ``times``/``values`` (from a file: per row the position (x, y, z), or the angle in the
+    first component) and ``fields`` (which of x, y, z the file gives).
     """
 
     kind: str
@@ -310,7 +312,7 @@ _CHILDREN = {
 
 
 def _parse_movement(r: Reader, el: etree._Element, files: list[Path]) -> Movement:
-    kind = "mvrectfile" if el.tag == "mvfile" else str(el.tag)
+    kind = "mvrectfile" if el.tag in RECTFILE_ALIASES else str(el.tag)
     if kind == "mvnull":
         r.check_attrs(el, {"id"})
     else:

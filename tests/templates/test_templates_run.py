@@ -21,6 +21,7 @@ CASES = {
     "channel": {"dp": 0.02, "length": 0.5},
     "ucchute": {"dp": 0.02},
     "steppedspillway": {"dp": 0.03, "N": 10, "chute_height": 1.0},
+    "wavemaker2d": {"dp": 0.025, "length": 1.0},
 }
 #: two-phase variants: (template, extra parameters)
 TWO_PHASE = [
