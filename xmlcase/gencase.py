@@ -459,12 +459,12 @@ def _copy_motion_files(case: Case, outdir: Path) -> None:
     """Copy the data files of ``<motion>`` movements (``mvrectfile``/``mvrotfile``) whose
     names are relative into ``outdir`` under the same relative name."""
     assert case.motion is not None
-    base = Path(case.source).parent
+    base = Path(case.source).parent.resolve()
     for src in case.motion.files:
         try:
-            rel = src.relative_to(base)
+            rel = src.resolve().relative_to(base)
         except ValueError:
-            continue  # an absolute name: read from where it is
+            continue  # outside the case folder (absolute or ../): read from where it is
         dst = outdir / rel
         if dst.resolve() == src.resolve():
             continue

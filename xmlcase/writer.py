@@ -88,6 +88,7 @@ def resolved_tree(
                                          if o.kind == "moving"))
         parts.append(etree.Element(b.kind, **attrs))
     _write_zsurf(root, case)
+    _absolute_motion_files(root, case)
     old = execution.find("phases")
     if old is not None:
         execution.remove(old)
@@ -99,6 +100,22 @@ def resolved_tree(
         execution.insert(idx + 2, phases_element(case.phases))
     etree.indent(root, space="  ")
     return root
+
+
+def _absolute_motion_files(root: etree._Element, case: Case) -> None:
+    """A motion data file outside the case folder keeps being found from the output folder:
+    its relative name becomes absolute (gencase copies the ones inside, under their names)."""
+    motion = root.find("casedef/motion")
+    if motion is None:
+        return
+    base = Path(case.source).parent.resolve()
+    for el in motion.iter("file"):
+        name = (el.get("name") or "").strip().replace("\\", "/")
+        if not name or Path(name).is_absolute():
+            continue
+        path = (base / name).resolve()
+        if not path.is_relative_to(base):
+            el.set("name", str(path))
 
 
 def _write_zsurf(root: etree._Element, case: Case) -> None:

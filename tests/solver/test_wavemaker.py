@@ -8,13 +8,18 @@ eq. 6.20): the progressive wave far from the paddle has height
 
 for a paddle stroke S, with k from the linear dispersion relation omega^2 = g k tanh(k d).
 The height is measured as twice the first-harmonic amplitude of the surface elevation at a
-gauge 1.5 wavelengths (8 depths) from the paddle, over whole periods after the wave front has
-passed and before the reflection from the far wall returns (group velocity c_g = c/2
-(1 + 2kd / sinh 2kd)). The elevation is the fluid volume per unit length under a smoothing
-window (the particles' area dp^2 summed with a normalised Gaussian of width 1.5 dp in x).
+gauge one wavelength (5.5 depths: the evanescent modes of the paddle have decayed, their
+decay length being below d / 2.8) from the paddle, over whole periods after the wave has
+arrived and before the reflection from the far wall returns (group velocity c_g = c/2
+(1 + 2kd / sinh 2kd)). The paddle is driven from a file (``mvrectfile``) with a two-period
+amplitude ramp, so it starts from rest about its mean position. The elevation is the fluid
+volume per unit length under a smoothing window (the particles' area dp^2 summed with a
+normalised Gaussian of width 1.5 dp in x).
 """
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -58,41 +63,81 @@ def first_harmonic_height(t, eta, period):
     return 2 * math.hypot(a, b)
 
 
-@pytest.mark.slow
-def test_piston_wave_height_matches_biesel(tmp_path):
-    from solver.run import run_case
-    from solver.snapshot import list_snapshots, read_snapshot
-    from xmlcase.cli import main as gencase_main
+def paddle_rows(period: float, stroke: float, ramp: float, t_end: float, step: float):
+    """(t, x) rows of the paddle: x = S/2 r(t) sin(2 pi t / T), r = (1 - cos(pi t / ramp))/2
+    up to ``ramp`` and 1 after. The ramp starts the paddle from rest without moving its mean
+    position (a piston that starts from rest with ``mvrectsinu`` at phase 90 degrees, x = S/2
+    (cos(wt) - 1), oscillates about -S/2: the retreat sends a long depression wave that comes
+    back from the far wall during the measurement)."""
+    t = np.arange(0.0, t_end + step, step)
+    r = np.where(t < ramp, 0.5 * (1 - np.cos(np.pi * np.minimum(t, ramp) / ramp)), 1.0)
+    return t, 0.5 * stroke * r * np.sin(2 * np.pi * t / period)
 
-    p = templates.resolve_params("wavemaker2d")
-    dp, depth, period, stroke, length = p["dp"], p["depth"], p["period"], p["stroke"], p["length"]
-    xml = templates.write("wavemaker2d", tmp_path)
-    out = tmp_path / "out"
-    assert gencase_main([str(xml), str(out)]) == 0
-    summary = run_case(out, progress=None, stream=None)
-    assert summary["status"] == "finished"
+
+def build_case(folder: Path, ramp_periods: float = 2.0, **params) -> Path:
+    """The ``wavemaker2d`` case with its paddle driven from a file (``mvrectfile``) of
+    :func:`paddle_rows`; returns the ``_Def.xml`` path."""
+    p = templates.resolve_params("wavemaker2d", **params)
+    xml = templates.write("wavemaker2d", folder, **params)
+    t, x = paddle_rows(p["period"], p["stroke"], ramp_periods * p["period"], p["time_max"],
+                       p["period"] / 100)
+    (folder / "paddle.csv").write_text("# time [s]; x [m]\n" + "".join(
+        f"{a!r};{b!r}\n" for a, b in zip(t, x, strict=True)))
+    text, n = re.subn(r"<mvrectsinu .*?</mvrectsinu>",
+                      f'<mvrectfile id="1" duration="{p["time_max"]!r}"><file name="paddle.csv" '
+                      'fields="2" fieldtime="0" fieldx="1" /></mvrectfile>',
+                      xml.read_text(), flags=re.S)
+    assert n == 1
+    xml.write_text(text)
+    return xml
+
+
+def measure(out: Path, x_over_wavelength: float, ramp_periods: float = 2.0, **params):
+    """(H measured, H Biesel, details) at the gauge ``x_over_wavelength`` wavelengths from the
+    paddle, over the whole periods between the wave's arrival (after the ramp, plus one
+    period) and the return of the reflection from the far wall."""
+    from solver.snapshot import list_snapshots, read_snapshot
+
+    p = templates.resolve_params("wavemaker2d", **params)
+    dp, period, stroke, length = p["dp"], p["period"], p["stroke"], p["length"]
     snaps = [read_snapshot(f) for f in list_snapshots(out / "data")]
     d = float(snaps[0].pos[snaps[0].ptype == 1, 2].max())  # top row above the bottom (z = 0)
-    assert d == pytest.approx(depth, abs=1e-9)
     k = wavenumber(period, d)
     kd = k * d
     wavelength = 2 * math.pi / k
     cg = 0.5 * (wavelength / period) * (1 + 2 * kd / math.sinh(2 * kd))
-    x_gauge = 1.5 * wavelength
-    t_front = x_gauge / cg
+    x_gauge = x_over_wavelength * wavelength
+    t_arrive = ramp_periods * period + x_gauge / cg + period
     t_back = (2 * length - x_gauge) / cg  # the reflection from the far wall is back
-    n_periods = int((t_back - t_front - 3 * period) / period)
-    assert n_periods >= 2
-    t1 = min(t_back - 0.1 * period, snaps[-1].time)
+    t1 = min(t_back, snaps[-1].time)
+    n_periods = int((t1 - t_arrive) / period)
     t0 = t1 - n_periods * period
     t = np.array([s.time for s in snaps])
     use = (t >= t0) & (t <= t1)
     eta = np.array([gauge(s, x_gauge, 1.5 * dp, dp) for s, u in zip(snaps, use, strict=True)
                     if u])
-    height = first_harmonic_height(t[use], eta, period)
+    height = first_harmonic_height(t[use], eta, period) if n_periods else float("nan")
     theory = biesel_piston(kd) * stroke
+    info = dict(d=d, kd=kd, wavelength=wavelength, x=x_gauge, t0=t0, t1=t1, n=n_periods)
+    return height, theory, info
+
+
+@pytest.mark.slow
+def test_piston_wave_height_matches_biesel(tmp_path):
+    from solver.run import run_case
+    from xmlcase.cli import main as gencase_main
+
+    xml = build_case(tmp_path)
+    out = tmp_path / "out"
+    assert gencase_main([str(xml), str(out)]) == 0
+    assert (out / "paddle.csv").is_file()
+    assert run_case(out, progress=None, stream=None)["status"] == "finished"
+    height, theory, info = measure(out, 1.0)
+    p = templates.resolve_params("wavemaker2d")
+    assert info["d"] == pytest.approx(p["depth"], abs=1e-9) and info["n"] >= 3
     ratio = height / theory
-    print(f"kd={kd:.4f} L={wavelength:.4f} m gauge x={x_gauge:.3f} m window [{t0:.2f}, "
-          f"{t1:.2f}] s: H={height:.5f} m, Biesel H={theory:.5f} m (H/S {height / stroke:.4f} "
-          f"vs {theory / stroke:.4f}), ratio {ratio:.4f}")
+    print(f"kd={info['kd']:.4f} L={info['wavelength']:.4f} m gauge x={info['x']:.3f} m window "
+          f"[{info['t0']:.2f}, {info['t1']:.2f}] s ({info['n']} periods): H={height:.5f} m, "
+          f"Biesel H={theory:.5f} m (H/S {height / p['stroke']:.4f} vs "
+          f"{theory / p['stroke']:.4f}), ratio {ratio:.4f}")
     assert ratio == pytest.approx(1.0, abs=0.10)

@@ -162,3 +162,20 @@ def test_sphrun_refuses_floatings_naming_the_block(tmp_path):
         _refuse_blocks(case)
     root.find("casedef/floatings").set("active", "false")
     _refuse_blocks(case)
+
+
+def test_motion_file_outside_the_case_folder_gets_an_absolute_name(tmp_path):
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "shared" / "paddle.txt").write_text("0 0\n1 0.1\n")
+    (tmp_path / "case").mkdir()
+    motion = PISTON.replace(
+        """<mvrectsinu id="1" duration="10" anglesunits="degrees"><freq x="1" y="0" z="0" />
+  <ampl x="0.1" y="0" z="0" /><phase x="90" y="0" z="0" /></mvrectsinu>""",
+        '<mvfile id="1" duration="10"><file name="../shared/paddle.txt" fields="2" '
+        'fieldtime="0" fieldx="1" /></mvfile>')
+    out = tmp_path / "out" / "deeper"
+    assert gencase_main([str(_case(tmp_path / "case", motion)), str(out)]) == 0
+    assert not (tmp_path / "out" / "shared").exists()  # nothing written outside out/
+    text = (out / "T.xml").read_text()
+    assert f'name="{(tmp_path / "shared" / "paddle.txt").resolve()}"' in text
+    assert load_case(out / "T.xml").motion.objects[0].movements[0].times == (0.0, 1.0)
