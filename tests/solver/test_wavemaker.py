@@ -8,11 +8,11 @@ eq. 6.20): the progressive wave far from the paddle has height
 
 for a paddle stroke S, with k from the linear dispersion relation omega^2 = g k tanh(k d).
 The height is measured as twice the first-harmonic amplitude of the surface elevation at a
-gauge one wavelength (5.5 depths: the evanescent modes of the paddle have decayed, their
-decay length being below d / 2.8) from the paddle, over whole periods after the wave has
+gauge half a wavelength (2.7 depths: the evanescent modes of the paddle, whose decay length
+is below d / 2.8, are down to 1e-3 there) from the paddle, over whole periods after the wave has
 arrived and before the reflection from the far wall returns (group velocity c_g = c/2
-(1 + 2kd / sinh 2kd)). The paddle is driven from a file (``mvrectfile``) with a two-period
-amplitude ramp, so it starts from rest about its mean position. The elevation is the fluid
+(1 + 2kd / sinh 2kd)). The paddle is driven from a file (``mvrectfile``) with an amplitude
+ramp, so it starts from rest about its mean position. The elevation is the fluid
 volume per unit length under a smoothing window (the particles' area dp^2 summed with a
 normalised Gaussian of width 1.5 dp in x).
 """
@@ -82,7 +82,7 @@ def build_case(folder: Path, ramp_periods: float = 2.0, **params) -> Path:
     t, x = paddle_rows(p["period"], p["stroke"], ramp_periods * p["period"], p["time_max"],
                        p["period"] / 100)
     (folder / "paddle.csv").write_text("# time [s]; x [m]\n" + "".join(
-        f"{a!r};{b!r}\n" for a, b in zip(t, x, strict=True)))
+        f"{float(a)!r};{float(b)!r}\n" for a, b in zip(t, x, strict=True)))
     text, n = re.subn(r"<mvrectsinu .*?</mvrectsinu>",
                       f'<mvrectfile id="1" duration="{p["time_max"]!r}"><file name="paddle.csv" '
                       'fields="2" fieldtime="0" fieldx="1" /></mvrectfile>',
@@ -122,19 +122,27 @@ def measure(out: Path, x_over_wavelength: float, ramp_periods: float = 2.0, **pa
     return height, theory, info
 
 
+#: the measured case: the template at d / dp = 20 (12 rows, the template default, lose 15-30 %
+#: of the height to numerical damping over the first wavelength), a short flume and one ramp
+#: period so that it stays a few minutes on one core; alpha = 0.003 (0.01 damps a further 5 %)
+CASE = {"dp": 0.0075, "visco": 0.003, "length": 1.7, "time_max": 4.0}
+RAMP_PERIODS = 1.0
+GAUGE_WAVELENGTHS = 0.5  # 2.7 depths: the evanescent modes are below 1e-3 of the wave there
+
+
 @pytest.mark.slow
 def test_piston_wave_height_matches_biesel(tmp_path):
     from solver.run import run_case
     from xmlcase.cli import main as gencase_main
 
-    xml = build_case(tmp_path)
+    xml = build_case(tmp_path, ramp_periods=RAMP_PERIODS, **CASE)
     out = tmp_path / "out"
     assert gencase_main([str(xml), str(out)]) == 0
     assert (out / "paddle.csv").is_file()
     assert run_case(out, progress=None, stream=None)["status"] == "finished"
-    height, theory, info = measure(out, 1.0)
-    p = templates.resolve_params("wavemaker2d")
-    assert info["d"] == pytest.approx(p["depth"], abs=1e-9) and info["n"] >= 3
+    height, theory, info = measure(out, GAUGE_WAVELENGTHS, ramp_periods=RAMP_PERIODS, **CASE)
+    p = templates.resolve_params("wavemaker2d", **CASE)
+    assert info["d"] == pytest.approx(p["depth"], abs=1e-9) and info["n"] >= 2
     ratio = height / theory
     print(f"kd={info['kd']:.4f} L={info['wavelength']:.4f} m gauge x={info['x']:.3f} m window "
           f"[{info['t0']:.2f}, {info['t1']:.2f}] s ({info['n']} periods): H={height:.5f} m, "
