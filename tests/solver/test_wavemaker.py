@@ -122,9 +122,9 @@ def measure(out: Path, x_over_wavelength: float, ramp_periods: float = 2.0, **pa
     return height, theory, info
 
 
-#: the measured case: the template at d / dp = 20 (12 rows, the template default, lose 15-30 %
-#: of the height to numerical damping over the first wavelength), a short flume and one ramp
-#: period so that it stays a few minutes on one core; alpha = 0.003 (0.01 damps a further 5 %)
+#: the measured case: the template at d / dp = 20 (at its default d / dp = 12 the wave loses
+#: 15-30 % of its height over the first wavelength, docs/motion.md), a short flume and one ramp
+#: period to keep the run near 20 minutes on one core; alpha = 0.003 (0.01 damps 5 % more)
 CASE = {"dp": 0.0075, "visco": 0.003, "length": 1.7, "time_max": 4.0}
 RAMP_PERIODS = 1.0
 GAUGE_WAVELENGTHS = 0.5  # 2.7 depths: the evanescent modes are below 1e-3 of the wave there
