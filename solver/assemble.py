@@ -3,7 +3,8 @@
 The one module that decides on a :class:`~solver.features.Features` value: which pair kernel is
 compiled (:func:`kernels_for`, built by ``solver.interact`` from plain constants), which
 arrays exist (:func:`required_arrays`) and how a step is composed (:func:`make_stepper`:
-integrator, two-phase forces, inlet/outlet zones or the null zone object). A case without
+integrator, two-phase forces, inlet/outlet zones and prescribed motion or their null
+objects). A case without
 zones never imports ``solver.inflow``; a single-phase case compiles nothing of
 ``solver.multiphase``.
 
@@ -119,4 +120,10 @@ def make_stepper(st):
         from solver.inflow import ZoneRunner
 
         zones = ZoneRunner(st)
-    return cls(st, interact, pair_work, forces=forces, zones=zones)
+    motion = None
+    if f.motion:
+        # Imported only here: a case that moves nothing never loads solver.motion.
+        from solver.motion import MotionRunner
+
+        motion = MotionRunner(st)
+    return cls(st, interact, pair_work, forces=forces, zones=zones, motion=motion)

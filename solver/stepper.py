@@ -47,6 +47,16 @@ class NoZones:
 NO_ZONES = NoZones()
 
 
+class NoMotion:
+    """The motion stage of a case that moves no boundary: :meth:`move` does nothing."""
+
+    def move(self, st: State, dt: float) -> None:
+        """No moving boundary particles."""
+
+
+NO_MOTION = NoMotion()
+
+
 class PairWork:
     """Work arrays of the pair loop: neighbour data in contiguous rows (``solver.interact``).
 
@@ -83,7 +93,7 @@ class Stepper:
     """Shared parts: cell sort, EOS + interaction, time step."""
 
     def __init__(self, st: State, interact, pair_work: PairWork, forces=None,
-                 zones=NO_ZONES) -> None:
+                 zones=NO_ZONES, motion=None) -> None:
         self.interact = interact
         self.pair_work = pair_work
         # A feature's own EOS + interaction (two-phase: solver.multiphase), chosen by assemble.
@@ -93,6 +103,8 @@ class Stepper:
         self.cell_inv = float(st.cst[C_CELL_INV])
         #: inlet/outlet zones (``solver.inflow.ZoneRunner``) or :data:`NO_ZONES`
         self.zones = zones
+        #: prescribed motion (``solver.motion.MotionRunner``) or :data:`NO_MOTION`
+        self.motion = NO_MOTION if motion is None else motion
 
     def sort(self, st: State) -> None:
         """Sort particles by cell, dropping excluded ones past ``st.n``.
@@ -164,6 +176,8 @@ class VerletStepper(Stepper):
         a = st.arrays
         verlet_update(st.n, euler, dt, a["pos"], a["vel"], a["rho"], a["vel_m1"], a["rho_m1"],
                       a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
+        # DualSPHysics moves boundaries before its inout step
+        self.motion.move(st, dt)
         self.zones.after_update(st, dt)
         return self.finish(st, dt)
 
@@ -184,6 +198,8 @@ class SymplecticStepper(Stepper):
         dt_c = self.time_step(st)
         symplectic_corr(st.n, dt, a["pos"], a["vel"], a["rho"], a["pos_pre"], a["vel_pre"],
                         a["rho_pre"], a["ace"], a["arho"], a["ptype"], st.cst, a["outflag"])
+        # DualSPHysics moves boundaries before its inout step
+        self.motion.move(st, dt)
         self.zones.after_update(st, dt)
         st.dt_pre = min(dt_p, dt_c)
         return self.finish(st, dt)

@@ -22,6 +22,7 @@ from xmlcase.commands import Command, FillAir, parse_commands
 from xmlcase.constants import Constants
 from xmlcase.errors import CaseError
 from xmlcase.inout import InOut, parse_inout, validate_inout
+from xmlcase.motion import Motion, parse_motion
 from xmlcase.parameters import Parameters, parse_parameters
 from xmlcase.phases import (
     Phases,
@@ -118,6 +119,8 @@ class Case:
     #: (``motion``, ``floatings``, ``normals``, ``properties``, ``initials/<other>``,
     #: ``inout`` by particles): the solver refuses or runs them, gencase only keeps them
     passthrough: tuple[str, ...] = ()
+    #: prescribed motion of boundary objects (None without ``<motion>``; :mod:`xmlcase.motion`)
+    motion: Motion | None = None
 
     @property
     def resolved(self) -> bool:
@@ -208,6 +211,7 @@ def load_case(
     geometry, commands = _parse_geometry(r, geo_el, dp, ctes_def)
     dim = 2 if geometry.pointmin[1] == geometry.pointmax[1] else 3
     initials = _parse_initials(r, r.child(casedef, "initials"), mkconfig, passthrough)
+    motion = parse_motion(r, r.child(casedef, "motion"))
 
     allowed_exec = {"special", "parameters", "particles", "constants", "phases", "motion"}
     for _ in r.children(execution, allowed_exec):
@@ -274,6 +278,7 @@ def load_case(
         moving_mkbounds=frozenset(moving),
         floating_mkbounds=frozenset(floating),
         passthrough=tuple(passthrough),
+        motion=motion,
     )
 
 

@@ -31,7 +31,7 @@ from xmlcase.buffers import ZoneFill, fill_buffers
 from xmlcase.case import Case, MkBlock, resolve_constants
 from xmlcase.draw import Drawer, DrawState
 from xmlcase.errors import CaseError
-from xmlcase.fileio import atomic_write_text
+from xmlcase.fileio import atomic_write_bytes, atomic_write_text
 from xmlcase.inout import RhopMode
 from xmlcase.lattice import BOUND, FLUID, DrawError, Lattice
 from xmlcase.particleset import ParticleSet, ParticleType, write_particleset
@@ -56,7 +56,7 @@ class GenResult:
     def summary(self) -> dict[str, Any]:
         """The ``NAME.gencase.json`` content."""
         c = self.case.constants
-        bound = self.pset.count(ParticleType.FIXED)
+        bound = self.pset.count(ParticleType.FIXED) + self.pset.count(ParticleType.MOVING)
         fluid = self.pset.count(ParticleType.FLUID)
         buffer = self.pset.count(ParticleType.BUFFER)
         mk = {str(b.mk): b.count for b in self.blocks}
@@ -72,6 +72,7 @@ class GenResult:
             "bound": bound,
             "fluid": fluid,
             "buffer": buffer,
+            "moving": self.pset.count(ParticleType.MOVING),
             "air": int(np.count_nonzero(self.pset.phase)) if self.pset.phase is not None else 0,
             "mk": mk,
             "blocks": [
@@ -455,10 +456,13 @@ def write_outputs(
     out: dict[str, Path] = {}
     t0 = time.perf_counter()
     out["xml"] = write_resolved(outdir / f"{name}.xml", res.case, res.blocks, overrides=overrides)
+    if res.case.motion is not None:
+        # motion data files go beside the resolved case, where its relative names point
+        _copy_motion_files(res.case, outdir)
     out["particles"] = write_particleset(outdir / f"{name}.particles.npz", res.pset)
     t1 = time.perf_counter()
     p = res.pset
-    nb = p.count(ParticleType.FIXED)
+    nb = p.count(ParticleType.FIXED) + p.count(ParticleType.MOVING)
     arrays = preview_arrays(p) if save & {"vtkall", "vtkbound", "vtkfluid"} else {}
     for key, suffix, sel in (("vtkall", "All", slice(None)), ("vtkbound", "Bound", slice(0, nb)),
                              ("vtkfluid", "Fluid", slice(nb, None))):
@@ -484,6 +488,23 @@ def write_outputs(
     return out
 
 
+def _copy_motion_files(case: Case, outdir: Path) -> None:
+    """Copy the data files of ``<motion>`` movements (``mvrectfile``/``mvrotfile``) whose
+    names are relative into ``outdir`` under the same relative name."""
+    assert case.motion is not None
+    base = Path(case.source).parent.resolve()
+    for src in case.motion.files:
+        try:
+            rel = src.resolve().relative_to(base)
+        except ValueError:
+            continue  # outside the case folder (absolute or ../): read from where it is
+        dst = outdir / rel
+        if dst.resolve() == src.resolve():
+            continue
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(dst, src.read_bytes())
+
+
 def format_summary(summary: Mapping[str, Any]) -> str:
     """Human-readable gencase report (counts per MK and type, dp, h, c0, B, masses)."""
     lines = [f"Case {summary['name']} ({summary['dim']}-D)"]
@@ -491,6 +512,7 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         kind = "Fluid" if b["type"] == "fluid" else "Bound"
         rel = "mkfluid" if b["type"] == "fluid" else "mkbound"
         extra = f" (inout zone {b['zone']} buffer)" if "zone" in b else ""
+        extra += " (moving)" if b["type"] == "moving" else ""
         lines.append(f"  {kind:5s} MK={b['mk']:<5d} ({rel}={b['mkrel']}): {b['count']:,} "
                      f"particles{extra}")
     buf = summary.get("buffer", 0)
