@@ -36,6 +36,7 @@ from postproc.vtkexport import (
     write_pvd,
     write_vtu,
 )
+from xmlcase.cliexit import fail, os_error_text
 from xmlcase.fileio import atomic_write_text
 
 USAGE = """\
@@ -55,17 +56,21 @@ Measurements:
   -elevation[:THR]      free-surface elevation on each vertical line of points
                         (kernel-sum threshold, default 0.4 in 2-D and 0.5 in 3-D)
   -onlytype:LIST        particles used: +/- all bound fixed moving fluid buffer (default
-                        fluid for -vars/-elevation, all for -savepartvtk)
-  -kclimit:V            minimum kernel sum for a wet point (default 0.5)
-  -kcdummy:V            value written at dry points (default nan: empty cell; DualSPHysics: 0)
+                        fluid for -vars/-elevation, all for -savepartvtk); not used by
+                        -spillway and -savepng (refused without -vars/-elevation/-savepartvtk)
+  -kclimit:V            minimum kernel sum for a wet point (default 0.5); -vars only
+  -kcdummy:V            value written at dry points (default nan: empty cell; DualSPHysics: 0);
+                        -vars only
   -kcorr:KIND           shepard (default) or linear (first-order corrected, exact for linear
-                        fields)
+                        fields); -vars only
   -spillway FILE        stepped-spillway analysis (JSON geometry; see postproc/spillway.py):
                         Y90, V90 per step edge, q, E1, E2, eta, averages over a steady window
   -steady:T0:T1         averaging window [s] for -spillway (default: detected)
 Snapshots:
   -first:N -last:N      output numbers (Part_NNNN) to use, inclusive
   -tmin:T -tmax:T       time range [s]
+  -corrupt:stop|skip    an unreadable snapshot (truncated, damaged) stops the tool with its
+                        name (stop, default) or is left out with a warning (skip)
 Outputs:
   -savecsv PREFIX       CSV prefix (default OUTDIR/measure/Measure): PREFIX_Vel.csv ...
   -savevtk PREFIX       measuring points with their -vars values as PREFIX_XXXX.vtu +
@@ -82,7 +87,7 @@ Outputs:
 _FILE_OPTIONS = ("points", "savecsv", "savevtk", "savepartvtk", "savepng", "spillway",
                  "dirdata", "dirin")
 _VALUE_OPTIONS = ("pointsdef", "vars", "onlytype", "first", "last", "tmin", "tmax", "kclimit",
-                  "kcdummy", "kcorr", "steady", "partvars")
+                  "kcdummy", "kcorr", "steady", "partvars", "corrupt")
 _FLAG_OPTIONS = ("elevation", "quiet")
 
 
@@ -160,7 +165,10 @@ def _write_table(path: Path, table: pd.DataFrame) -> Path:
 def run(opts: Options, out=print) -> list[Path]:
     """Execute a parsed request; returns the files written."""
     say = (lambda *_: None) if "quiet" in opts.flags else out
-    series = SnapshotSeries(opts.outdir).select(
+    on_corrupt = opts.values.get("corrupt", "stop").lower()
+    if on_corrupt not in ("stop", "skip"):
+        raise MeasureError(f"-corrupt:{on_corrupt}: expected stop or skip")
+    series = SnapshotSeries(opts.outdir, skip_corrupt=on_corrupt == "skip").select(
         first=opts.number("first", int), last=opts.number("last", int),
         tmin=opts.number("tmin"), tmax=opts.number("tmax"),
     )
@@ -224,6 +232,16 @@ def run(opts: Options, out=print) -> list[Path]:
     for needs, opt in (("spillway", "steady"), ("savepartvtk", "partvars")):
         if opt in opts.values and needs not in opts.values:
             raise MeasureError(f"-{opt} applies to -{needs}, which is not given")
+    for opt in ("kclimit", "kcdummy", "kcorr"):
+        if opt in opts.values and not names:
+            raise MeasureError(f"-{opt} applies to the interpolated -vars at measuring points, "
+                               "which this request does not compute"
+                               + (" (-spillway uses its own profiles)" if spec is not None
+                                  else ""))
+    if ("onlytype" in opts.values and points is None and part_vars is None):
+        raise MeasureError("-onlytype selects the particles of -vars, -elevation and "
+                           "-savepartvtk; none of them is requested"
+                           + (" (-spillway uses the fluid)" if spec is not None else ""))
     if "savevtk" in opts.values and not names:
         raise MeasureError("-savevtk writes the measuring points' -vars values: give points")
     if points is None and spec is None and part_vars is None and pngprefix is None:
@@ -231,7 +249,24 @@ def run(opts: Options, out=print) -> list[Path]:
                            "-savepng (see 'measuretool -h')")
     prefix = Path(opts.values.get("savecsv", opts.outdir / "measure" / "Measure"))
 
-    first = series[0]
+    skipped: list[str] = []
+
+    def read(k: int):
+        try:
+            return series[k]
+        except MeasureError as exc:
+            if on_corrupt != "skip":
+                raise
+            skipped.append(series.paths[k].name)
+            say(f"measuretool: warning: skipping {str(exc).split('; -corrupt:skip')[0]}")
+            return None
+
+    first, k0 = None, 0
+    while first is None and k0 < len(series):
+        first = read(k0)
+        k0 += 1
+    if first is None:
+        raise MeasureError(f"{series.data_dir}: no readable snapshot in the selection")
     if points is not None:
         check_points_in_domain(points, first)
     if spec is not None:
@@ -244,24 +279,29 @@ def run(opts: Options, out=print) -> list[Path]:
                 raise MeasureError(f"-spillway {opts.values['spillway']}: {name}: {exc}") from None
 
     written: list[Path] = []
-    parts = series.parts
-    times = np.empty(len(series))
+    all_parts = series.parts
+    kept_parts: list[int] = []
+    kept_times: list[float] = []
     var_values: dict[str, list[np.ndarray]] = {n: [] for n in names}
     elev_values: list[np.ndarray] = []
     spill_results = []
     vtk_entries: list[tuple[float, str]] = []
     point_entries: list[tuple[float, str]] = []
     t_start = _time.perf_counter()
-    for k in range(len(series)):
-        snap = first if k == 0 else series[k]
-        times[k] = snap.time
+    for k in range(k0 - 1, len(series)):
+        snap = first if k == k0 - 1 else read(k)
+        if snap is None:
+            continue
+        kept_parts.append(int(all_parts[k]))
+        kept_times.append(float(snap.time))
+        part_no = int(all_parts[k])
         if names:
             vals = measure_points(snap, points, names, types, kclimit, kcdummy, correction)
             for n in names:
                 var_values[n].append(vals[n])
             if "savevtk" in opts.values:
                 vprefix = Path(opts.values["savevtk"])
-                fname = f"{vprefix.name}_{parts[k]:04d}.vtu"
+                fname = f"{vprefix.name}_{part_no:04d}.vtu"
                 written.append(write_vtu(vprefix.parent / fname, points_mesh(points, vals)))
                 point_entries.append((float(snap.time), fname))
         if verticals is not None:
@@ -269,19 +309,24 @@ def run(opts: Options, out=print) -> list[Path]:
         if spec is not None:
             from postproc.spillway import analyse_snapshot
 
-            spill_results.append(analyse_snapshot(snap, spec, int(parts[k])))
+            spill_results.append(analyse_snapshot(snap, spec, int(part_no)))
         if part_vars is not None:
-            fname = f"PartVtk_{parts[k]:04d}.vtu"
+            fname = f"PartVtk_{part_no:04d}.vtu"
             written.append(write_vtu(Path(opts.values["savepartvtk"]) / fname,
                                      snapshot_mesh(snap, vtk_types, part_vars)))
             vtk_entries.append((float(snap.time), fname))
         if pngprefix is not None:
             from postproc.pictures import snapshot_png
 
-            written.append(snapshot_png(snap, f"{pngprefix}_{parts[k]:04d}.png"))
-        say(f"measuretool: Part_{parts[k]:04d} t = {snap.time:.4f} s ({k + 1}/{len(series)}, "
+            written.append(snapshot_png(snap, f"{pngprefix}_{part_no:04d}.png"))
+        say(f"measuretool: Part_{part_no:04d} t = {snap.time:.4f} s ({k + 1}/{len(series)}, "
             f"{_time.perf_counter() - t_start:.1f} s)")
 
+    parts = np.array(kept_parts, dtype=int)
+    times = np.array(kept_times)
+    if skipped:
+        say(f"measuretool: left out {len(skipped)} unreadable snapshot(s) (-corrupt:skip): "
+            + ", ".join(skipped))
     for n in names:
         var = VARIABLES[n]
         written.append(write_measure_csv(f"{prefix}_{var.label}.csv", var.label, var.unit,
@@ -329,11 +374,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         run(parse_args(argv))
     except MeasureError as exc:
-        print(f"measuretool: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("measuretool", exc)
     except OSError as exc:
-        print(f"measuretool: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("measuretool", os_error_text(exc))
+    except KeyboardInterrupt:
+        print("measuretool: interrupted; the files written so far are complete, the tables "
+              "(CSV, .pvd) are written at the end", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, no traceback
+        return fail("measuretool", f"{type(exc).__name__}: {exc}", 1, internal=True)
     return 0
 
 

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from postproc.optimum import OptimumError, analyse_optimum, read_table, write_outputs
+from xmlcase.cliexit import fail
 
 
 def build_parser(prog: str = "stepsph optimum") -> argparse.ArgumentParser:
@@ -53,11 +54,14 @@ def main_optimum(argv: Sequence[str] | None = None, prog: str = "stepsph optimum
                               source=str(table_path))
         written = write_outputs(res, out, plots=not args.no_plots)
     except OptimumError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(prog, exc)
     except OSError as exc:
-        print(f"{prog}: error: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return fail(prog, f"{exc.filename or out}: {exc.strerror or exc}")
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, no traceback
+        return fail(prog, f"{type(exc).__name__}: {exc}", 1, internal=True)
     if not args.quiet:
         s = res.summary
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from postproc.errors import MeasureError
 from solver.snapshot import Snapshot, SnapshotError, list_snapshots, read_snapshot
+from xmlcase.fileio import UNREADABLE_NPZ, unreadable_reason
 
 _PART_RE = re.compile(r"Part_(\d+)\.npz$")
 
@@ -48,7 +49,9 @@ class SnapshotSeries:
     """
 
     def __init__(self, outdir: str | os.PathLike, _paths: list[Path] | None = None,
-                 _times: np.ndarray | None = None) -> None:
+                 _times: np.ndarray | None = None, skip_corrupt: bool = False) -> None:
+        #: leave unreadable snapshots out (their time is NaN) instead of raising
+        self.skip_corrupt = skip_corrupt
         if _paths is None:
             self.data_dir = find_data_dir(outdir)
             self.paths = list_snapshots(self.data_dir)
@@ -71,8 +74,12 @@ class SnapshotSeries:
                 try:
                     with np.load(p, allow_pickle=False) as data:
                         times.append(float(data["time"]))
-                except (OSError, ValueError, KeyError) as exc:
-                    raise MeasureError(f"{p}: unreadable snapshot ({exc})") from None
+                except UNREADABLE_NPZ as exc:
+                    if not self.skip_corrupt:
+                        raise MeasureError(f"{p}: unreadable snapshot ({unreadable_reason(exc)})"
+                                           "; -corrupt:skip leaves such snapshots out"
+                                           ) from None
+                    times.append(np.nan)
             self._times = np.array(times, dtype=np.float64)
         return self._times
 
@@ -83,7 +90,7 @@ class SnapshotSeries:
         try:
             return read_snapshot(self.paths[i])
         except SnapshotError as exc:
-            raise MeasureError(str(exc)) from None
+            raise MeasureError(f"{exc}; -corrupt:skip leaves such snapshots out") from None
 
     def __iter__(self) -> Iterator[Snapshot]:
         for i in range(len(self)):
@@ -129,4 +136,5 @@ class SnapshotSeries:
             )
         idx = np.flatnonzero(keep)
         times = None if self._times is None else self._times[idx]
-        return SnapshotSeries(self.data_dir, [self.paths[i] for i in idx], times)
+        return SnapshotSeries(self.data_dir, [self.paths[i] for i in idx], times,
+                              skip_corrupt=self.skip_corrupt)

@@ -1,7 +1,10 @@
 """``sphrun OUTDIR [options]``: run a case that gencase wrote into OUTDIR.
 
-Exit status: 0 finished, 2 bad input (message names the file or option), 3 diverged (the last
-good snapshot is kept), 130 interrupted.
+Exit status: 0 finished (or stopped by --max-steps), 1 failed (an unexpected error, e.g. a
+full disk; the last good snapshot is kept), 2 bad input (one line naming the file or option),
+3 diverged (the last good snapshot is kept), 130 interrupted by SIGINT and 143 by SIGTERM (a
+last snapshot is written; continue with ``--restart last``). ``STEPSPH_DEBUG=1`` adds the
+traceback to the one-line message.
 """
 
 from __future__ import annotations
@@ -46,7 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None,
                    help="Numba threads (default: all of NUMBA_NUM_THREADS)")
     p.add_argument("--restart", type=_restart, metavar="PART|last",
-                   help="continue from snapshot PART (number) or the last one")
+                   help="continue from snapshot PART (number) or the last readable one; "
+                   "later snapshots are moved to data/superseded-<time>/")
+    p.add_argument("--overwrite", action="store_true",
+                   help="delete an earlier run in OUTDIR (snapshots, logs) and start again")
     p.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     return p
@@ -55,33 +61,52 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
     args = build_parser().parse_args(argv)
-    from solver.config import ConfigError
-    from solver.run import DivergenceError, run_case
-    from solver.snapshot import SnapshotError
+    from xmlcase.cliexit import fail, os_error_text
 
-    try:
-        from xmlcase.errors import CaseError
-    except ImportError:  # pragma: no cover
-        CaseError = ValueError  # noqa: N806
-    from xmlcase.particleset import ParticleSetError
-
-    overrides = {"time_max": args.tmax, "time_out": args.tout, "cflnumber": args.cfl,
-                 "dt_fixed": args.dtfixed}
     if args.threads is not None and args.threads < 1:
         print("sphrun: error: --threads must be >= 1", file=sys.stderr)
         return 2
+    if args.max_steps is not None and args.max_steps < 0:
+        print("sphrun: error: --max-steps must be >= 0", file=sys.stderr)
+        return 2
     try:
+        from solver.config import ConfigError
+        from solver.run import (
+            DivergenceError,
+            RunExistsError,
+            RunFailed,
+            RunInterrupted,
+            RunLogError,
+            run_case,
+        )
+        from solver.snapshot import SnapshotError
+        from xmlcase.errors import CaseError
+        from xmlcase.particleset import ParticleSetError
+
+        overrides = {"time_max": args.tmax, "time_out": args.tout, "cflnumber": args.cfl,
+                     "dt_fixed": args.dtfixed}
         run_case(args.outdir, overrides=overrides, restart=args.restart, threads=args.threads,
-                 progress=None if args.quiet else sys.stderr, max_steps=args.max_steps)
+                 progress=None if args.quiet else sys.stderr, max_steps=args.max_steps,
+                 overwrite=args.overwrite)
+    except RunInterrupted as exc:
+        print(f"sphrun: {exc.message}", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:  # before the run loop (reading the case, compiling)
+        print("sphrun: interrupted before the run started; nothing was written",
+              file=sys.stderr)
+        return 130
     except DivergenceError as exc:
         print(f"sphrun: {exc}; the last good snapshot is kept", file=sys.stderr)
         return 3
-    except (ConfigError, SnapshotError, CaseError, ParticleSetError, FileNotFoundError) as exc:
-        print(f"sphrun: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("sphrun: interrupted", file=sys.stderr)
-        return 130
+    except RunFailed as exc:
+        return fail("sphrun", exc, 1)
+    except (ConfigError, SnapshotError, CaseError, ParticleSetError, RunExistsError,
+            RunLogError, FileNotFoundError) as exc:
+        return fail("sphrun", exc)
+    except OSError as exc:
+        return fail("sphrun", os_error_text(exc))
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, no traceback
+        return fail("sphrun", f"{type(exc).__name__}: {exc}", 1, internal=True)
     return 0
 
 

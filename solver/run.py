@@ -10,8 +10,12 @@ import csv
 import io
 import json
 import math
+import os
 import resource
+import signal
+import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +29,7 @@ from solver.config import RunConfig
 from solver.integrators import DIVERGED_BOUNDARY, OUT_REASONS
 from solver.state import State, internal_axes, make_state, scratch_copy
 from xmlcase.fileio import atomic_write_text
+from xmlcase.processes import same_process_alive, start_ticks
 
 RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
 PARTOUT_HEADER = ["time", "idp", "x", "y", "z", "vx", "vy", "vz", "rho", "reason"]
@@ -36,7 +41,12 @@ class DivergenceError(RuntimeError):
 
 @dataclass
 class RunLog:
-    """Run.csv rows, PartOut.csv rows and the text log, written atomically."""
+    """Run.csv rows, PartOut.csv rows and the text log, appended to their files.
+
+    Rows and lines wait in memory until :meth:`flush` appends them (one write per file, so a
+    long run costs the same per snapshot at its end as at its start); the files are only
+    rewritten, atomically, when a restart cuts them back (:func:`trim_logs`).
+    """
 
     outdir: Path
     rows: list[list[Any]] = field(default_factory=list)
@@ -52,19 +62,37 @@ class RunLog:
             print(msg, file=self.stream, flush=True)
 
     def flush(self) -> None:
-        def table(header, rows):
-            buf = io.StringIO()
-            w = csv.writer(buf, lineterminator="\n")
-            w.writerow(header)
-            w.writerows(rows)
-            return buf.getvalue()
-
-        atomic_write_text(self.outdir / "Run.csv", table(RUN_CSV_HEADER + self.extra_header,
-                                                              self.rows))
+        """Append the waiting rows and lines to Run.csv, data/PartOut.csv and Run.out."""
+        _append_csv(self.outdir / "Run.csv", RUN_CSV_HEADER + self.extra_header, self.rows)
         if self.partout:
-            atomic_write_text(self.outdir / "data" / "PartOut.csv",
-                              table(PARTOUT_HEADER, self.partout))
-        atomic_write_text(self.outdir / "Run.out", "\n".join(self.lines) + "\n")
+            _append_csv(self.outdir / "data" / "PartOut.csv", PARTOUT_HEADER, self.partout)
+        if self.lines:
+            _append_text(self.outdir / "Run.out", "".join(f"{ln}\n" for ln in self.lines))
+        self.rows.clear()
+        self.partout.clear()
+        self.lines.clear()
+
+
+def _append_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(text)
+
+
+def _csv_text(header: list[str] | None, rows: list[list[Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    if header is not None:
+        w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _append_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    """Append ``rows`` to the CSV ``path``, with ``header`` first if the file is new."""
+    new = not path.is_file() or path.stat().st_size == 0
+    if rows or new:
+        _append_text(path, _csv_text(header if new else None, rows))
 
 
 def _versions() -> dict[str, str]:
@@ -241,12 +269,99 @@ def _fmt_s(s: float) -> str:
     return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped the run; a last snapshot was written (``message`` says which).
+
+    A ``KeyboardInterrupt`` so that a caller who does not look for it stops as on Ctrl-C.
+    """
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.message = message
+        self.signum = signum
+
+
+class RunFailed(RuntimeError):
+    """The run stopped on an unexpected error (a full disk, a bug); the message names it and
+    the last good snapshot. The original exception is its ``__cause__``."""
+
+
+def next_output_time(t: float, time_out: float) -> float:
+    """The first output time ``k * time_out`` (k integer) after ``t``.
+
+    The schedule is anchored at t = 0, so a restart (from any time, with any TimeOut) goes on
+    with the times an uninterrupted run with that TimeOut writes, and a step longer than
+    TimeOut skips the outputs it jumped over instead of writing one per step to catch up.
+    """
+    k = math.floor(t / time_out) + 1
+    while k * time_out <= t:  # t / time_out rounded down to just below an integer
+        k += 1
+    return k * time_out
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM handler for the run loop: remembers the signal, the loop stops cleanly.
+
+    A second signal gets the default behaviour (Ctrl-C twice stops at once). Handlers can only
+    be installed from the main thread; elsewhere the loop runs without them.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+
+    def __enter__(self) -> _StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self.previous[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+
+
+def _summary_base(st: State, status: str) -> dict[str, Any]:
+    return {"case": st.cfg.name, "status": status, "host": socket.gethostname(),
+            "pid": os.getpid(), "start_ticks": start_ticks(os.getpid())}
+
+
+def _write_run_json(outdir: Path, summary: dict[str, Any], log: RunLog) -> None:
+    """run.json, atomically; a failure (full disk) is reported, not raised over the real one."""
+    try:
+        atomic_write_text(outdir / "run.json", json.dumps(summary, indent=2) + "\n")
+    except OSError as exc:
+        log.log(f"warning: cannot write {outdir / 'run.json'}: {exc.strerror or exc}")
+
+
+def _continue_hint(outdir: Path) -> str:
+    return f"continue with: sphrun {outdir} --restart last"
+
+
 def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO | None = None,
              write_first: bool = True, max_steps: int | None = None) -> dict[str, Any]:
     """Step ``st`` to TimeMax writing snapshots; return the run summary dict.
 
     ``part`` is the number of the snapshot describing ``st`` (0 at t = 0); it is written when
-    ``write_first``.
+    ``write_first``. ``run.json`` says ``running`` while the loop runs and then ``finished``,
+    ``stopped`` (``max_steps``), ``interrupted``, ``diverged`` or ``failed``.
+
+    Raises
+    ------
+    DivergenceError
+        Non-finite values, a runaway density or MinFluidStop (snapshots up to then are kept).
+    RunInterrupted
+        SIGINT or SIGTERM: the current state was written as a last snapshot first.
+    RunFailed
+        Any other error (e.g. no space left for a snapshot); the last good snapshot is kept.
     """
     cfg = st.cfg
     data = outdir / "data"
@@ -260,129 +375,195 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
         log.extra_header = inflow.csv_header(len(st.zones.counts))
     step_start = st.step
     t_start = st.time
-
-    t0 = time.perf_counter()
-    stepper = make_stepper(st)
-    stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
-    compile_s = time.perf_counter() - t0
-    log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
-
-    if write_first:
-        snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
-        log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
-                        + _zone_columns(st))
-        log.flush()
-    next_out = (part + 1) * cfg.time_out
-    wall0 = time.perf_counter()
-    last_progress = wall0
-    last_dt = 0.0
-    status = "finished"
+    status = "running"
     message = ""
+    compile_s = 0.0
     particle_steps = 0
+    last_dt = 0.0
+    # the snapshot a restart would continue from, and the step it describes
+    last_good = snap_io.snapshot_path(data, part) if not write_first else None
+    last_step = st.step if not write_first else -1
     tty = progress is not None and progress.isatty()
-    try:
-        while st.time < cfg.time_max:
-            if max_steps is not None and st.step - step_start >= max_steps:
-                status = "stopped"
-                break
-            n_before = st.n
-            res = stepper.step(st)
-            particle_steps += n_before
-            st.time += res.dt
-            st.step += 1
-            last_dt = res.dt
-            if res.bad >= 0:
-                message = _divergence_message(st, res.bad)
-                status = "diverged"
-                raise DivergenceError(message)
-            if res.n_new_out:
-                _record_out(st, log)
-                # The fluid a run should hold: the initial fluid plus what the zones' balance
-                # brought in and took out (solver.inflow.balance), without exclusions.
-                n_expect = n_fluid
-                if st.zones is not None:
-                    from solver.inflow import ENTERED, LEFT
+    stop = _StopRequest()
+    wall0 = time.perf_counter()
 
-                    n_expect += int(st.zones.counts[:, ENTERED].sum()
-                                    - st.zones.counts[:, LEFT].sum())
-                if (cfg.min_fluid_stop > 0
-                        and n_expect - st.n_out < cfg.min_fluid_stop * n_expect):
-                    message = (f"fluid particles fell below MinFluidStop "
-                               f"({cfg.min_fluid_stop:g} of {n_expect}) at step {st.step}, "
-                               f"t = {st.time:.9g} s: {st.n_out} excluded (reasons in "
-                               f"data/PartOut.csv); usually helps: enlarge the simulation "
-                               f"domain if they left by position, switch density diffusion "
-                               f"on or reduce CFLNumber if by density (RhopOut)")
+    def write_part(k: int) -> None:
+        nonlocal last_good, last_step
+        path = snap_io.snapshot_path(data, k)
+        snap_io.write_snapshot(path, snapshot_of(st, k))
+        last_good, last_step = path, st.step
+
+    def kept() -> str:
+        return (f"the last good snapshot is {last_good.relative_to(outdir)}" if last_good
+                else "no snapshot was written")
+
+    _write_run_json(outdir, {**_summary_base(st, status), "time_start": t_start,
+                             "time_max": cfg.time_max, "first_part": part}, log)
+    with stop:
+        try:
+            t0 = time.perf_counter()
+            stepper = make_stepper(st)
+            stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
+            compile_s = time.perf_counter() - t0
+            log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
+            if write_first:
+                write_part(part)
+                log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
+                                + _zone_columns(st))
+                log.flush()
+            next_out = next_output_time(st.time, cfg.time_out)
+            wall0 = time.perf_counter()
+            last_progress = wall0
+            while st.time < cfg.time_max:
+                if stop.signum is not None:
+                    break
+                if max_steps is not None and st.step - step_start >= max_steps:
+                    status = "stopped"
+                    break
+                n_before = st.n
+                res = stepper.step(st)
+                particle_steps += n_before
+                st.time += res.dt
+                st.step += 1
+                last_dt = res.dt
+                if res.bad >= 0:
+                    message = _divergence_message(st, res.bad)
                     status = "diverged"
                     raise DivergenceError(message)
-            if st.time >= next_out or st.time >= cfg.time_max:
-                part += 1
-                next_out = (part + 1) * cfg.time_out
-                snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
-                wall = time.perf_counter() - wall0
-                log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out,
-                                 round(wall, 3)] + _zone_columns(st))
-                if st.zones is not None:
-                    for msg in st.zones.log:
-                        log.log(msg)
-                    st.zones.log.clear()
-                log.lines.append(f"Part_{part:04d}  t={st.time:.6f}  steps={st.step}  "
-                                 f"dt={last_dt:.3e}  np={st.n}  out={st.n_out}  "
-                                 f"wall={wall:.1f}s" + _zone_summary(st))
-                log.flush()
-            now = time.perf_counter()
-            if progress is not None and now - last_progress > (1.0 if tty else 10.0):
-                last_progress = now
-                el = now - wall0
-                rate = (st.step - step_start) / el if el > 0 else 0.0
-                done = (st.time - t_start) / max(cfg.time_max - t_start, 1e-300)
-                eta = el * (1.0 - done) / done if done > 0 else math.inf
-                line = (f"t={st.time:.4f}/{cfg.time_max:g} s  steps={st.step}  "
-                        f"{rate:.0f} steps/s  np={st.n}  out={st.n_out}  ETA {_fmt_s(eta)}")
-                print(("\r" + line) if tty else line, end="" if tty else "\n", file=progress,
-                      flush=True)
-    finally:
-        wall_s = time.perf_counter() - wall0
-        if tty:
-            print(file=progress, flush=True)
-        steps = st.step - step_start
-        summary = {
-            "case": cfg.name,
-            "status": status,
-            "message": message,
-            "particles": n_start,
-            "particles_end": st.n,
-            "particles_out": st.n_out,
-            "steps": steps,
-            "steps_total": st.step,
-            "time_start": t_start,
-            "time_simulated": st.time,
-            "wall_s": wall_s,
-            "compile_s": compile_s,
-            "particle_steps_per_s": particle_steps / wall_s if wall_s > 0 else 0.0,
-            "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
-            "dt_clamped_to_dtmin": st.dt_clamped,
-            "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
-            "threads": _threads(),
-            "features": cfg.features.as_dict(),
-            "last_part": part,
-        }
-        if st.zones is not None:
-            from solver import inflow
+                if res.n_new_out:
+                    _record_out(st, log)
+                    # The fluid a run should hold: the initial fluid plus what the zones'
+                    # balance brought in and took out (solver.inflow.balance), without exclusions.
+                    n_expect = n_fluid
+                    if st.zones is not None:
+                        from solver.inflow import ENTERED, LEFT
 
-            summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
-                                "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
-                                "array_resizes": st.zones.resizes}
-        summary["peak_rss_bytes_per_particle"] = summary["peak_rss_bytes"] / max(n_start, 1)
-        state_bytes = sum(a.nbytes for a in st.arrays.values())
-        state_bytes += sum(a.nbytes for a in st.work.values())
-        summary["state_bytes_per_particle"] = state_bytes / max(st.n_alloc, 1)
-        log.log(f"{status}: {steps} steps, t = {st.time:.6f} s, {summary['wall_s']:.2f} s wall, "
-                f"{summary['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s"
-                + (f"; {message}" if message else ""))
-        log.flush()
-        atomic_write_text(outdir / "run.json", json.dumps(summary, indent=2) + "\n")
+                        n_expect += int(st.zones.counts[:, ENTERED].sum()
+                                        - st.zones.counts[:, LEFT].sum())
+                    if (cfg.min_fluid_stop > 0
+                            and n_expect - st.n_out < cfg.min_fluid_stop * n_expect):
+                        message = (f"fluid particles fell below MinFluidStop "
+                                   f"({cfg.min_fluid_stop:g} of {n_expect}) at step {st.step}, "
+                                   f"t = {st.time:.9g} s: {st.n_out} excluded (reasons in "
+                                   f"data/PartOut.csv); usually helps: enlarge the simulation "
+                                   f"domain if they left by position, switch density diffusion "
+                                   f"on or reduce CFLNumber if by density (RhopOut)")
+                        status = "diverged"
+                        raise DivergenceError(message)
+                if st.time >= next_out or st.time >= cfg.time_max:
+                    part += 1
+                    next_out = next_output_time(st.time, cfg.time_out)
+                    write_part(part)
+                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                now = time.perf_counter()
+                if progress is not None and now - last_progress > (1.0 if tty else 10.0):
+                    last_progress = now
+                    _progress_line(st, progress, tty, now - wall0, step_start, t_start)
+            if stop.signum is not None:
+                if last_step != st.step:  # the state is between two steps: consistent
+                    part += 1
+                    write_part(part)
+                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                status = "interrupted"
+                message = (f"interrupted by {signal.Signals(stop.signum).name} at step "
+                           f"{st.step}, t = {st.time:.9g} s of {cfg.time_max:g} s; {kept()}; "
+                           + _continue_hint(outdir))
+            elif status == "running":
+                status = "finished"
+        except DivergenceError:
+            message = f"{message}; {kept()}"
+            raise
+        except KeyboardInterrupt:
+            # a second Ctrl-C (or no handler outside the main thread): no last snapshot
+            status = "interrupted"
+            message = (f"interrupted at step {st.step}, t = {st.time:.9g} s without a last "
+                       f"snapshot; {kept()}; " + _continue_hint(outdir))
+            raise RunInterrupted(message, int(signal.SIGINT)) from None
+        except Exception as exc:
+            status = "failed"
+            what = (f"cannot write {exc.filename}: {exc.strerror}"
+                    if isinstance(exc, OSError) and exc.filename and exc.strerror
+                    else f"{type(exc).__name__}: {exc}")
+            message = (f"failed at step {st.step}, t = {st.time:.9g} s: {what}; {kept()}"
+                       + (f"; {_continue_hint(outdir)}" if last_good else ""))
+            raise RunFailed(message) from exc
+        finally:
+            wall_s = time.perf_counter() - wall0
+            if tty:
+                print(file=progress, flush=True)
+            steps = st.step - step_start
+            summary = {
+                **_summary_base(st, status),
+                "message": message,
+                "particles": n_start,
+                "particles_end": st.n,
+                "particles_out": st.n_out,
+                "steps": steps,
+                "steps_total": st.step,
+                "time_start": t_start,
+                "time_simulated": st.time,
+                "time_max": cfg.time_max,
+                "wall_s": wall_s,
+                "compile_s": compile_s,
+                "particle_steps_per_s": particle_steps / wall_s if wall_s > 0 else 0.0,
+                "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
+                "dt_clamped_to_dtmin": st.dt_clamped,
+                "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+                "threads": _threads(),
+                "features": cfg.features.as_dict(),
+                "last_part": part,
+                "last_snapshot": str(last_good.relative_to(outdir)) if last_good else None,
+            }
+            if stop.signum is not None:
+                summary["signal"] = signal.Signals(stop.signum).name
+            if st.zones is not None:
+                from solver import inflow
+
+                summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
+                                    "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
+                                    "array_resizes": st.zones.resizes}
+            summary["peak_rss_bytes_per_particle"] = summary["peak_rss_bytes"] / max(n_start, 1)
+            state_bytes = sum(a.nbytes for a in st.arrays.values())
+            state_bytes += sum(a.nbytes for a in st.work.values())
+            summary["state_bytes_per_particle"] = state_bytes / max(st.n_alloc, 1)
+            log.log(f"{status}: {steps} steps, t = {st.time:.6f} s, {wall_s:.2f} s wall, "
+                    f"{summary['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s"
+                    + (f"; {message}" if message else ""))
+            try:
+                log.flush()
+            except OSError as exc:
+                if log.stream is not None:
+                    print(f"warning: cannot append to the run logs: {exc.strerror or exc}",
+                          file=log.stream, flush=True)
+            _write_run_json(outdir, summary, log)
+    if status == "interrupted":
+        raise RunInterrupted(message, int(stop.signum or signal.SIGINT))
     return summary
+
+
+def _log_part(st: State, log: RunLog, part: int, last_dt: float, wall: float) -> None:
+    """The Run.csv row and Run.out line of snapshot ``part`` (appended to disk at once)."""
+    log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out, round(wall, 3)]
+                    + _zone_columns(st))
+    if st.zones is not None:
+        for msg in st.zones.log:
+            log.log(msg)
+        st.zones.log.clear()
+    log.lines.append(f"Part_{part:04d}  t={st.time:.6f}  steps={st.step}  "
+                     f"dt={last_dt:.3e}  np={st.n}  out={st.n_out}  "
+                     f"wall={wall:.1f}s" + _zone_summary(st))
+    log.flush()
+
+
+def _progress_line(st: State, progress: TextIO, tty: bool, el: float, step_start: int,
+                   t_start: float) -> None:
+    cfg = st.cfg
+    rate = (st.step - step_start) / el if el > 0 else 0.0
+    done = (st.time - t_start) / max(cfg.time_max - t_start, 1e-300)
+    eta = el * (1.0 - done) / done if done > 0 else math.inf
+    line = (f"t={st.time:.4f}/{cfg.time_max:g} s  steps={st.step}  "
+            f"{rate:.0f} steps/s  np={st.n}  out={st.n_out}  ETA {_fmt_s(eta)}")
+    print(("\r" + line) if tty else line, end="" if tty else "\n", file=progress, flush=True)
 
 
 def _threads() -> int:
@@ -405,20 +586,181 @@ def find_case(outdir: Path) -> tuple[Path, Path]:
     return xml, psets[0]
 
 
+class RunExistsError(ValueError):
+    """The output folder holds an earlier run and neither a restart nor overwrite was asked."""
+
+
+class RunLogError(ValueError):
+    """Run.csv or data/PartOut.csv of a run to continue cannot be read (names file and line)."""
+
+
+#: files of a run besides its snapshots (relative to the output folder)
+RUN_FILES = ("run.json", "Run.csv", "Run.out", "data/PartOut.csv")
+
+
+def earlier_run(outdir: Path) -> list[str]:
+    """What in ``outdir`` belongs to an earlier run (snapshots, logs); empty if nothing."""
+    found = [p.name for p in snap_io.list_snapshots(outdir / "data")]
+    found += [name for name in RUN_FILES if (outdir / name).exists()]
+    return found
+
+
+def _stale_temporaries(data: Path) -> list[Path]:
+    """Temporary files of atomic snapshot writes cut short (a killed run leaves one)."""
+    return sorted(data.glob(".Part_*.tmp")) + sorted(data.glob(".PartOut.csv.*.tmp"))
+
+
+def _remove_earlier_run(outdir: Path, log: RunLog) -> None:
+    """``--overwrite``: delete the snapshots and logs of the earlier run, saying what went."""
+    data = outdir / "data"
+    snaps = snap_io.list_snapshots(data)
+    for p in snaps + _stale_temporaries(data):
+        p.unlink()
+    gone = [name for name in RUN_FILES if (outdir / name).exists()]
+    for name in gone:
+        (outdir / name).unlink()
+    if snaps or gone:
+        log.log(f"sphrun: --overwrite: removed the earlier run in {outdir} ({len(snaps)} "
+                f"snapshots{', ' if gone else ''}{', '.join(gone)})")
+
+
+def _check_not_running(outdir: Path) -> None:
+    """Refuse to write where another sphrun on this host is running (its run.json says so)."""
+    try:
+        info = json.loads((outdir / "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    if not isinstance(info, dict) or info.get("status") != "running":
+        return
+    pid = info.get("pid")
+    if (info.get("host") == socket.gethostname() and isinstance(pid, int) and pid > 0
+            and pid != os.getpid() and same_process_alive(pid, info.get("start_ticks"))):
+        raise RunExistsError(f"{outdir}: another sphrun (pid {pid}) is running in this folder "
+                             "(run.json); wait for it or stop it first")
+
+
+def _pick_restart(data: Path, restart: str | int, log: RunLog) -> tuple[int, snap_io.Snapshot]:
+    """The snapshot to continue from: PART, or the last one that reads (named if others did
+    not)."""
+    files = snap_io.list_snapshots(data)
+    if not files:
+        raise snap_io.SnapshotError(f"{data}: no snapshots to restart from")
+    if str(restart) != "last":
+        path = snap_io.snapshot_path(data, int(restart))
+        if not path.is_file():
+            raise snap_io.SnapshotError(
+                f"{path}: no such snapshot (there are {files[0].name} to {files[-1].name})")
+        return int(restart), snap_io.read_snapshot(path, restart=True)
+    bad: list[str] = []
+    for path in reversed(files):
+        try:
+            snap = snap_io.read_snapshot(path, restart=True)
+        except snap_io.SnapshotError as exc:
+            bad.append(str(exc))
+            continue
+        if bad:
+            log.log(f"sphrun: warning: {len(bad)} later snapshot(s) unreadable ({bad[0]}); "
+                    f"continuing from {path.name}, the last readable snapshot")
+        return snap_io.snapshot_number(path), snap
+    raise snap_io.SnapshotError(f"{data}: no readable snapshot to restart from ({bad[0]})")
+
+
+def _set_aside_later(data: Path, part: int, log: RunLog) -> None:
+    """Move the snapshots after ``part`` (of the run being continued) to a folder of their own,
+    so the new series is not mixed with the old one and nothing is deleted unasked."""
+    later = [p for p in snap_io.list_snapshots(data) if snap_io.snapshot_number(p) > part]
+    for tmp in _stale_temporaries(data):
+        tmp.unlink()
+        log.log(f"sphrun: removed {tmp.name}, a snapshot write cut short")
+    if not later:
+        return
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    dest = data / f"superseded-{stamp}"
+    k = 1
+    while dest.exists():
+        k += 1
+        dest = data / f"superseded-{stamp}-{k}"
+    dest.mkdir()
+    for p in later:
+        os.replace(p, dest / p.name)
+    log.log(f"sphrun: restart from Part_{part:04d}: moved {len(later)} later snapshot(s) "
+            f"({later[0].name} to {later[-1].name}) of the earlier run to "
+            f"{dest.relative_to(data.parent)}/")
+
+
+def _read_csv_rows(path: Path) -> list[tuple[int, list[str]]]:
+    """(line number, row) of a CSV after its header; a last line without its newline (a write
+    cut short by a kill) is dropped."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise RunLogError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    lines = text.split("\n")
+    if lines and lines[-1] != "":
+        lines = lines[:-1]
+    rows = []
+    for lineno, row in enumerate(csv.reader(lines[1:]), start=2):
+        if row:
+            rows.append((lineno, row))
+    return rows
+
+
+def trim_logs(outdir: Path, part: int, t_part: float) -> None:
+    """Cut Run.csv back to the rows up to ``part`` and PartOut.csv to the rows up to
+    ``t_part`` (atomic rewrites, once per restart); Run.out is a history and kept whole.
+
+    Raises
+    ------
+    RunLogError
+        A row that is not a Run.csv / PartOut.csv row (e.g. a hand-edited file).
+    """
+    for path, expected, keep, what in (
+        (outdir / "Run.csv", RUN_CSV_HEADER, lambda row: int(row[0]) <= part, "part number"),
+        (outdir / "data" / "PartOut.csv", PARTOUT_HEADER, lambda row: float(row[0]) <= t_part,
+         "time"),
+    ):
+        if not path.is_file():
+            continue
+        first = path.read_text(encoding="utf-8", errors="replace").split("\n", 1)[0]
+        head = next(csv.reader([first]), [])
+        if head[:len(expected)] != expected:
+            raise RunLogError(f"{path}:1: {first[:60]!r} is not the {path.name} header "
+                              f"({','.join(expected)}); restore the file or delete it")
+        kept = []
+        for lineno, row in _read_csv_rows(path):
+            try:
+                ok = keep(row)
+            except (ValueError, IndexError):
+                raise RunLogError(f"{path}:{lineno}: expected a {what} in the first column, "
+                                  f"got {(row[0] if row else '')!r}; restore the file or "
+                                  "delete it") from None
+            if ok:
+                kept.append(row)
+        atomic_write_text(path, _csv_text(head, kept))
+
+
 def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
              restart: str | int | None = None, threads: int | None = None,
              progress: TextIO | None = sys.stderr, stream: TextIO | None = sys.stdout,
-             max_steps: int | None = None) -> dict[str, Any]:
-    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``."""
+             max_steps: int | None = None, overwrite: bool = False) -> dict[str, Any]:
+    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``.
+
+    A folder that holds an earlier run (snapshots or run logs) is refused
+    (:class:`RunExistsError`) unless ``restart`` continues it or ``overwrite`` deletes it.
+    ``restart="last"`` continues from the last snapshot that reads, naming the ones that do
+    not; the snapshots after the restart point are moved to ``data/superseded-<time>/``.
+    """
     import numba
 
     from solver.config import ConfigError, config_from_case
     from xmlcase.case import load_case
-    from xmlcase.particleset import read_particleset
+    from xmlcase.particleset import ParticleSetError, read_particleset
 
     outdir = Path(outdir)
     if threads:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    if restart is not None and overwrite:
+        raise RunExistsError("--restart and --overwrite exclude each other")
     xml, pset_path = find_case(outdir)
     case = load_case(xml)
     pset = read_particleset(pset_path)
@@ -433,58 +775,45 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"{pset_path}: a phase array needs a two-phase case (<phases> with an "
                           "air phase) and a two-phase case needs the phase array; run gencase "
                           "again")
+    _check_not_running(outdir)
     log = RunLog(outdir, stream=stream)
     data = outdir / "data"
     if restart is None:
-        for old in snap_io.list_snapshots(data):
-            old.unlink()
-        partout = data / "PartOut.csv"
-        if partout.exists():
-            partout.unlink()
+        found = earlier_run(outdir)
+        if found and not overwrite:
+            raise RunExistsError(
+                f"{outdir}: holds an earlier run ({', '.join(found[:3])}"
+                f"{', ...' if len(found) > 3 else ''}); continue it with --restart last or "
+                "delete it with --overwrite")
         st = make_state(cfg, pset.pos, pset.vel, pset.rho, pset.mass, pset.ptype, pset.mk,
                         pset.idp, phase=pset.phase)
         if cfg.features.inflow is not None:
             from solver import inflow
 
-            inflow.attach(st, pset.zone)
+            try:
+                inflow.attach(st, pset.zone)
+            except ValueError as exc:
+                raise ParticleSetError(f"{pset_path}: {exc}; run gencase again") from None
+        if overwrite:
+            _remove_earlier_run(outdir, log)
         part = 0
         write_first = True
         log.log(f"sphrun: case {cfg.name}, {st.n} particles, features {cfg.features.as_dict()}")
     else:
-        files = snap_io.list_snapshots(data)
-        if not files:
-            raise snap_io.SnapshotError(f"{data}: no snapshots to restart from")
-        if str(restart) == "last":
-            path = files[-1]
-        else:
-            path = snap_io.snapshot_path(data, int(restart))
-        snap = snap_io.read_snapshot(path, restart=True)
-        part = int(snap.meta.get("part", 0))
-        st = state_from_snapshot(cfg, snap)
+        part, snap = _pick_restart(data, restart, log)
+        path = snap_io.snapshot_path(data, part)
+        try:
+            st = state_from_snapshot(cfg, snap)
+        except (ValueError, IndexError) as exc:  # arrays of another case (solver.inflow.attach)
+            if isinstance(exc, snap_io.SnapshotError):
+                raise snap_io.SnapshotError(f"{path}: {exc}") from None
+            raise snap_io.SnapshotError(f"{path}: does not fit the case {xml.name} ({exc})"
+                                        ) from None
+        trim_logs(outdir, part, snap.time)
+        _set_aside_later(data, part, log)
         write_first = False
-        _load_previous_logs(log, part)
-        log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s)")
+        log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s, "
+                f"TimeOut {cfg.time_out:g} s: next output at "
+                f"t = {next_output_time(st.time, cfg.time_out):.6g} s)")
     return simulate(st, outdir, part, log, progress=progress, write_first=write_first,
                     max_steps=max_steps)
-
-
-def _load_previous_logs(log: RunLog, part: int) -> None:
-    """Keep Run.csv rows up to ``part`` and PartOut rows up to that time (for a restart)."""
-    run_csv = log.outdir / "Run.csv"
-    t_part = None
-    if run_csv.is_file():
-        with open(run_csv, newline="") as fh:
-            rows = list(csv.reader(fh))[1:]
-        for row in rows:
-            if int(row[0]) <= part:
-                log.rows.append(row)
-                if int(row[0]) == part:
-                    t_part = float(row[1])
-    partout = log.outdir / "data" / "PartOut.csv"
-    if partout.is_file():
-        with open(partout, newline="") as fh:
-            rows = list(csv.reader(fh))[1:]
-        log.partout.extend(r for r in rows if t_part is None or float(r[0]) <= t_part)
-    run_out = log.outdir / "Run.out"
-    if run_out.is_file():
-        log.lines.extend(run_out.read_text().splitlines())

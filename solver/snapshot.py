@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from xmlcase.fileio import atomic_savez
+from xmlcase.fileio import UNREADABLE_NPZ, atomic_savez, unreadable_reason
 
 FORMAT_NAME = "stepsph.snapshot"
 FORMAT_VERSION = 1
@@ -101,6 +101,14 @@ def list_snapshots(data_dir: str | os.PathLike) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
+def snapshot_number(path: str | os.PathLike) -> int:
+    """The output number in a snapshot file name (``Part_0007.npz`` -> 7)."""
+    m = _PART_RE.match(Path(path).name)
+    if m is None:
+        raise SnapshotError(f"{path}: not a Part_XXXX.npz snapshot name")
+    return int(m.group(1))
+
+
 def write_snapshot(path: str | os.PathLike, snap: Snapshot) -> Path:
     """Write ``snap`` atomically to ``path``."""
     arrays: dict[str, Any] = {
@@ -151,15 +159,29 @@ def read_snapshot(path: str | os.PathLike, restart: bool = False) -> Snapshot:
                 if restart
                 else {}
             )
-            return Snapshot(
-                time=float(data["time"]),
-                step=int(data["step"]),
-                meta=json.loads(str(data["meta"])),
-                phase=phase,
-                restart=extra,
-                **fields,
-            )
-    except (OSError, ValueError, KeyError) as exc:
-        if isinstance(exc, SnapshotError):
-            raise
-        raise SnapshotError(f"{path}: unreadable snapshot ({exc})") from None
+            meta = json.loads(str(data["meta"]))
+            snap = Snapshot(time=float(data["time"]), step=int(data["step"]),
+                            meta=meta if isinstance(meta, dict) else {}, phase=phase,
+                            restart=extra, **fields)
+    except SnapshotError:
+        raise
+    except UNREADABLE_NPZ as exc:
+        raise SnapshotError(f"{path}: unreadable snapshot ({unreadable_reason(exc)})") from None
+    _check_shapes(path, snap)
+    return snap
+
+
+def _check_shapes(path: Path, snap: Snapshot) -> None:
+    """Every per-particle array has one row per particle (a damaged file may not)."""
+    n = len(snap.pos)
+    if snap.pos.ndim != 2 or snap.pos.shape[1] != 3 or snap.vel.shape != (n, 3):
+        raise SnapshotError(f"{path}: pos/vel have shapes {snap.pos.shape}/{snap.vel.shape}, "
+                            "expected (n, 3)")
+    arrays = {k: getattr(snap, k) for k in ("rho", "press", "mass", "ptype", "mk", "idp")}
+    if snap.phase is not None:
+        arrays["phase"] = snap.phase
+    for key, value in arrays.items():
+        if value.shape != (n,):
+            raise SnapshotError(f"{path}: array {key!r} has shape {value.shape}, expected ({n},)")
+    if not (np.isfinite(snap.time) and snap.time >= 0.0):
+        raise SnapshotError(f"{path}: time {snap.time!r} is not a finite time >= 0")

@@ -13,7 +13,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from lxml import etree
 
@@ -161,9 +161,8 @@ def load_case(
     r.check_attrs(root, {"app", "date"})
     for _ in r.children(root, {"casedef", "execution"}):
         pass
-    casedef = r.child(root, "casedef", required=True)
-    execution = r.child(root, "execution", required=True)
-    assert casedef is not None and execution is not None
+    casedef = _required(r, root, "casedef")
+    execution = _required(r, root, "execution")
 
     allowed_casedef = {"constantsdef", "mkconfig", "geometry", "initials", "predefinition",
                        "floatings", "motion", "normals", "properties", "phases"}
@@ -179,8 +178,7 @@ def load_case(
     ctes_def = _ctes.parse_constants(r, r.child(casedef, "constantsdef"))
     ctes = ctes_def
     mkconfig = _parse_mkconfig(r, r.child(casedef, "mkconfig"))
-    geo_el = r.child(casedef, "geometry", required=True)
-    assert geo_el is not None
+    geo_el = _required(r, casedef, "geometry")
     geometry, commands = _parse_geometry(r, geo_el, dp)
     dim = 2 if geometry.pointmin[1] == geometry.pointmax[1] else 3
     initials = _parse_initials(r, r.child(casedef, "initials"), mkconfig)
@@ -278,15 +276,32 @@ def resolve_constants(case: Case, pset_info: Any) -> Case:
 # --------------------------------------------------------------------------------------------
 
 
+def _required(r: Reader, parent: etree._Element, tag: str) -> etree._Element:
+    """The single child ``tag`` of ``parent``; a CaseError naming both if it is missing."""
+    el = r.child(parent, tag, required=True)
+    if el is None:  # child(required=True) raises first; kept for python -O and type checkers
+        raise r.error(parent, f"missing required element <{tag}>", expected=f"<{tag}>")
+    return el
+
+
+_T = TypeVar("_T")
+
+
+def _value(r: Reader, el: etree._Element, attr: str, value: _T | None) -> _T:
+    """A required attribute's parsed value; a CaseError naming it if there is none."""
+    if value is None:
+        raise r.error(el, f"missing attribute {attr!r}", expected=f'{attr}="..."')
+    return value
+
+
 def _parse_mkconfig(r: Reader, el: etree._Element | None) -> MkConfig:
     if el is None:
         return MkConfig()
     r.check_attrs(el, {"boundcount", "fluidcount"})
     for c in r.children(el, {"mkorientfluid", "mkorientbound"}):
         r.warn(c, f"<{c.tag}> is ignored by stepsph")
-    bc = r.get_int(el, "boundcount", 240, minimum=0, maximum=65000)
-    fc = r.get_int(el, "fluidcount", 9, minimum=0, maximum=65000)
-    assert bc is not None and fc is not None
+    bc = _value(r, el, "boundcount", r.get_int(el, "boundcount", 240, minimum=0, maximum=65000))
+    fc = _value(r, el, "fluidcount", r.get_int(el, "fluidcount", 9, minimum=0, maximum=65000))
     if bc + fc + 1 > 65535:
         raise r.error(el, "boundcount + fluidcount exceeds the 16-bit MK space",
                       expected="boundcount + fluidcount < 65535")
@@ -303,11 +318,9 @@ def _parse_geometry(
     if pre is not None:
         for c in r.children(pre, {"newvar", "newvarcte", "setvar"}):
             r.define_variables(c)
-    d = r.child(el, "definition", required=True)
-    assert d is not None
+    d = _required(r, el, "definition")
     r.check_attrs(d, {"dp", "units"})
-    dp = r.get_float(d, "dp", required=True, positive=True)
-    assert dp is not None
+    dp = _value(r, d, "dp", r.get_float(d, "dp", required=True, positive=True))
     if dp_override is not None:
         if not dp_override > 0:
             raise CaseError(f"-dp:{dp_override} must be > 0", file=r.file, element="definition",
@@ -334,8 +347,7 @@ def _parse_geometry(
         raise r.error(d, f"the drawing box holds {nodes:,} lattice nodes at dp={dp:g}",
                       expected=f"at most {MAX_NODES:,} (shrink pointmin/pointmax or raise dp)")
     geometry = Geometry(dp=dp, pointmin=pmin, pointmax=pmax, pointref=pts.get("pointref"))
-    cmds_el = r.child(el, "commands", required=True)
-    assert cmds_el is not None
+    cmds_el = _required(r, el, "commands")
     lists: dict[str, etree._Element] = {}
     for c in r.children(cmds_el, {"mainlist", "list"}):
         if c.tag == "list":
@@ -343,8 +355,7 @@ def _parse_geometry(
             if not name:
                 raise r.error(c, "<list> without a name", attr="name", expected='name="..."')
             lists[name] = c
-    main = r.child(cmds_el, "mainlist", required=True)
-    assert main is not None
+    main = _required(r, cmds_el, "mainlist")
     return geometry, parse_commands(r, main, lists)
 
 
@@ -356,8 +367,8 @@ def _parse_initials(
     out = []
     for c in r.children(el, {"velocity"}):
         r.check_attrs(c, {"mkfluid", "x", "y", "z"})
-        mk = r.get_int(c, "mkfluid", required=True, minimum=0, maximum=mkconfig.fluidcount - 1)
-        assert mk is not None
+        mk = _value(r, c, "mkfluid", r.get_int(c, "mkfluid", required=True, minimum=0,
+                                                maximum=mkconfig.fluidcount - 1))
         out.append(InitialVelocity(mk, r.get_xyz(c, 0.0)))
     return tuple(out)
 

@@ -9,20 +9,22 @@ Options (DualSPHysics spelling ``-opt:value``; ``--opt value`` / ``--opt=value``
     items ``vtkall``, ``vtkbound``, ``vtkfluid``, ``shapes`` (``shapeout`` files). Default all.
 ``-evars:A=1:B=2``
     user variables overriding ``<newvar>`` values.
-``-threads:N``, ``-createdirs:0/1``
-    accepted for compatibility (generation is single-threaded; OUTDIR is always created).
+``-createdirs:0/1``
+    1 (default) creates OUTDIR and its parents; 0 requires OUTDIR's parent to exist.
+``-threads:1``
+    generation is single-threaded: ``-threads:1`` is accepted, other counts are refused.
 
 Exit status: 0 on success, 2 for a bad case file or bad option (one clear message, no
-traceback), 1 for an unexpected internal error.
+traceback; ``STEPSPH_DEBUG=1`` adds it), 1 for an unexpected internal error.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
 
+from xmlcase.cliexit import fail, os_error_text
 from xmlcase.errors import CaseError
 from xmlcase.gencase import SAVE_CHOICES, format_summary, generate, write_outputs
 
@@ -51,7 +53,7 @@ def _parse_save(text: str, current: set[str]) -> set[str]:
 def parse_args(argv: list[str]) -> dict:
     """Parse gencase's command line into a dict (raises :class:`UsageError`)."""
     pos: list[str] = []
-    opts: dict = {"dp": None, "save": set(SAVE_CHOICES), "evars": {}}
+    opts: dict = {"dp": None, "save": set(SAVE_CHOICES), "evars": {}, "createdirs": True}
     it = iter(argv)
     for arg in it:
         if arg in ("-h", "--help", "-help"):
@@ -90,8 +92,14 @@ def parse_args(argv: list[str]) -> dict:
                     opts["evars"][name] = float(val)
                 except ValueError:
                     raise UsageError(f"-evars: {name}={val!r} is not a number") from None
-        elif key in ("threads", "createdirs"):
-            continue
+        elif key == "createdirs":
+            if value not in ("0", "1"):
+                raise UsageError(f"-createdirs:{value}: expected 0 or 1")
+            opts["createdirs"] = value == "1"
+        elif key == "threads":
+            if value.strip() != "1":
+                raise UsageError(f"-threads:{value}: gencase generates on one thread; give "
+                                 "-threads:1 or leave the option out")
         else:
             raise UsageError(f"unknown option {arg}; {USAGE}")
     if len(pos) != 2:
@@ -116,6 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
+        parent = Path(opts["outdir"]).absolute().parent
+        if not opts["createdirs"] and not parent.is_dir():
+            raise UsageError(f"{parent}: folder not found, and -createdirs:0 forbids creating "
+                             "it")
         t0 = time.perf_counter()
         case = load_case(_case_path(opts["case"]), dp=opts["dp"], variables=opts["evars"])
         for w in case.warnings:
@@ -123,24 +135,15 @@ def main(argv: list[str] | None = None) -> int:
         res = generate(case)
         out = write_outputs(res, opts["outdir"], save=opts["save"], overrides=opts["evars"])
         wall = time.perf_counter() - t0
-    except UsageError as exc:
-        print(f"gencase: error: {exc}", file=sys.stderr)
-        return 2
-    except CaseError as exc:
-        print(f"gencase: error: {exc}", file=sys.stderr)
-        return 2
+    except (UsageError, CaseError) as exc:
+        return fail("gencase", exc)
     except OSError as exc:
-        print(f"gencase: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return fail("gencase", os_error_text(exc))
     except KeyboardInterrupt:
         print("gencase: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the promise is: no traceback
-        if os.environ.get("STEPSPH_DEBUG"):
-            raise
-        print(f"gencase: internal error: {type(exc).__name__}: {exc} "
-              "(set STEPSPH_DEBUG=1 for a traceback)", file=sys.stderr)
-        return 1
+        return fail("gencase", f"{type(exc).__name__}: {exc}", 1, internal=True)
     print(format_summary(res.summary()))
     n = res.pset.n
     print(f"  wrote {len(out)} files to {opts['outdir']} in {wall:.3f} s "

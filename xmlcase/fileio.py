@@ -7,12 +7,30 @@ A file is written to a temporary name in the target folder and moved into place 
 from __future__ import annotations
 
 import os
+import struct
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+#: what reading a damaged ``.npz`` can raise (truncated, bit-flipped or not a zip at all):
+#: the zip layer (BadZipFile, a CRC mismatch), numpy's header parser (ValueError, EOFError,
+#: SyntaxError from its literal header), the zip's own decoders (struct, zlib, Unicode)
+UNREADABLE_NPZ: tuple[type[BaseException], ...] = (
+    OSError, ValueError, KeyError, EOFError, SyntaxError, TypeError, IndexError,
+    zipfile.BadZipFile, struct.error, zlib.error, UnicodeError, NotImplementedError,
+    OverflowError, MemoryError,
+)
+
+
+def unreadable_reason(exc: BaseException) -> str:
+    """A few words on why a file could not be read (the exception's message, one line)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 def _umask() -> int:

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from xmlcase.fileio import atomic_savez
+from xmlcase.fileio import UNREADABLE_NPZ, atomic_savez, unreadable_reason
 
 FORMAT_NAME = "stepsph.particleset"
 FORMAT_VERSION = 1
@@ -161,8 +161,14 @@ def read_particleset(path: str | os.PathLike) -> ParticleSet:
             fields = {k: data[k] for k in _REQUIRED}
             optional = {k: data[k] for k in _OPTIONAL if k in data}
             meta = json.loads(str(data["meta"]))
-    except (OSError, ValueError, KeyError) as exc:
-        if isinstance(exc, ParticleSetError):
-            raise
-        raise ParticleSetError(f"{path}: unreadable particle set ({exc})") from None
-    return ParticleSet(meta=meta, **fields, **optional)
+            if not isinstance(meta, dict):
+                raise ParticleSetError(f"{path}: particle set metadata is not a JSON object")
+            try:
+                return ParticleSet(meta=meta, **fields, **optional)
+            except ParticleSetError as exc:
+                raise ParticleSetError(f"{path}: {exc}") from None
+    except ParticleSetError:
+        raise
+    except UNREADABLE_NPZ as exc:
+        raise ParticleSetError(f"{path}: unreadable particle set ({unreadable_reason(exc)}); "
+                               "run gencase again") from None

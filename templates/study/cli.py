@@ -10,6 +10,7 @@ naming the file or option), 130 interrupted (finished runs are kept).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from collections.abc import Sequence
@@ -25,6 +26,7 @@ from templates.study.grid import (
 )
 from templates.study.runners import RunnerError
 from templates.study.store import StoreError, collect, rebuild_table, run_dir
+from xmlcase.cliexit import fail
 
 
 def build_parser(prog: str = "stepsph sweep") -> argparse.ArgumentParser:
@@ -54,6 +56,20 @@ def build_parser(prog: str = "stepsph sweep") -> argparse.ArgumentParser:
     return p
 
 
+def require_study_extra() -> None:
+    """Name the ``study`` extra when Dask is not installed (instead of an import traceback)."""
+    missing = []
+    for module in ("dask", "distributed"):
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            missing.append(module)
+    if missing:
+        raise SpecError(f"stepsph sweep runs on Dask, which is not installed (no module "
+                        f"{' or '.join(repr(m) for m in missing)}): install the study extra, "
+                        "pip install 'stepsph[study]'")
+
+
 def build_spec(args: argparse.Namespace) -> tuple[SweepSpec, str]:
     """The specification from the file / saved sweep.json / defaults plus the options."""
     saved = Path(args.sweep) / "sweep.json"
@@ -66,6 +82,11 @@ def build_spec(args: argparse.Namespace) -> tuple[SweepSpec, str]:
             raw = json.loads(saved.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise SpecError(f"{saved}:{exc.lineno}: invalid JSON ({exc.msg})") from None
+        except UnicodeDecodeError as exc:
+            raise SpecError(f"{saved}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+                            ) from None
+        if not isinstance(raw, dict):
+            raise SpecError(f"{saved}: expected a JSON object (the sweep specification)")
         raw.pop("launched", None)
         spec, origin = spec_from_dict(raw, str(saved)), f"{saved} (resumed)"
     else:
@@ -105,6 +126,15 @@ def main_sweep(argv: Sequence[str] | None = None, prog: str = "stepsph sweep") -
         spec, origin = build_spec(args)
         if args.workers is not None and args.workers < 1:
             raise SpecError(f"--workers {args.workers}: expected >= 1")
+        if args.scheduler and args.workers is not None:
+            raise SpecError("--workers sizes the LocalCluster a sweep starts; with --scheduler "
+                            "the running cluster's workers are used: drop one of them")
+        if args.scheduler and args.allowed_failures is not None:
+            raise SpecError("--allowed-failures is a setting of the scheduler, fixed when it "
+                            "started: start it with DASK_DISTRIBUTED__SCHEDULER__ALLOWED_"
+                            "FAILURES=N instead, or drop --scheduler")
+        if args.allowed_failures is not None and args.allowed_failures < 0:
+            raise SpecError(f"--allowed-failures {args.allowed_failures}: expected >= 0")
         only = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
         if args.dry_run:
             from templates.study.store import read_result
@@ -117,6 +147,7 @@ def main_sweep(argv: Sequence[str] | None = None, prog: str = "stepsph sweep") -
                 state = "done" if read_result(run_dir(root, r["run_id"])) else "todo"
                 print(f"  {r['run_id']}  {state}")
             return 0
+        require_study_extra()
         print(f"{prog}: {origin}: {spec.size} runs, runner {spec.runner}", file=sys.stderr)
         from templates.study.engine import run_sweep
 
@@ -124,15 +155,15 @@ def main_sweep(argv: Sequence[str] | None = None, prog: str = "stepsph sweep") -
                            allowed_failures=args.allowed_failures,
                            progress=not args.no_progress, only=only)
     except (SpecError, StoreError, RunnerError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(prog, exc)
     except OSError as exc:
-        print(f"{prog}: error: {exc.filename or root}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return fail(prog, f"{exc.filename or root}: {exc.strerror or exc}")
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; finished runs are kept, run again to continue",
               file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, no traceback
+        return fail(prog, f"{type(exc).__name__}: {exc}", 1, internal=True)
     print(f"{prog}: {report.done} run(s) done, {report.skipped} already finished, "
           f"{len(report.failed)} failed, in {report.wall_s:.1f} s; table {report.table}")
     for rid, err in report.failed.items():

@@ -26,7 +26,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from templates.study.runners import DEFAULT_COMMANDS, RunnerError, _stage
+from templates.study.runners import DEFAULT_COMMANDS, RunnerError, _stage, check_run_finished
 
 TEMPLATE = "ucchute"
 CASE = "UQChute"
@@ -94,7 +94,7 @@ def _watch_snapshots(data_dir: Path, tout: float, tmax: float, say: Callable[[st
 def _run_stage(name: str, cmd: list[str], outdir: Path, timings: dict[str, float],
                threads: int, timeout: float | None) -> str:
     try:
-        return _stage(name, cmd, outdir, timeout, timings, threads)
+        return _stage(name, cmd, outdir, timeout, timings, threads, capture=name == "render")
     except RunnerError as exc:
         raise DemoError(str(exc)) from None
 
@@ -182,6 +182,10 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
     try:
         _run_stage("sphrun", [*cmds["sphrun"], str(out_dir), "--quiet"], outdir, timings,
                    threads, timeout_s)
+        try:  # exit status 0 is also --max-steps' "stopped": only "finished" is a whole run
+            check_run_finished(out_dir)
+        except RunnerError as exc:
+            raise DemoError(str(exc)) from None
     finally:
         done.set()
         watcher.join()

@@ -42,6 +42,7 @@ from templates.study.store import (
     run_dir,
     write_json,
 )
+from xmlcase.processes import same_process_alive, start_ticks
 
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "OPENBLAS_NUM_THREADS": "1"}
@@ -215,33 +216,47 @@ def run_sweep(
 
 
 @contextlib.contextmanager
-def folder_lock(root: Path):
-    """``SWEEP/sweep.lock`` (host, pid): one client per sweep folder at a time.
+def folder_lock(root: Path, say=None):
+    """``SWEEP/sweep.lock`` (host, pid, start time): one client per sweep folder at a time.
 
-    A lock left by a dead process on this host is taken over; a lock from another host is
-    respected (delete it by hand if that client is gone).
+    A lock left by a process of this host that is gone (a client killed by SIGKILL, e.g. at a
+    batch system's wall-time limit; a pid now used by another process) is taken over, saying
+    so through ``say`` (default: stderr); a lock from another host is respected (delete it by
+    hand if that client is gone).
     """
     from templates.study.store import StoreError
 
+    if say is None:
+        def say(text: str) -> None:
+            print(text, file=sys.stderr, flush=True)
+
     lock = root / "sweep.lock"
-    me = f"{socket.gethostname()} {os.getpid()}"
-    for _ in range(2):
+    ticks = start_ticks(os.getpid())
+    me = f"{socket.gethostname()} {os.getpid()}" + (f" {ticks}" if ticks is not None else "")
+    for _ in range(3):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:
             try:
-                host, pid = lock.read_text().split()
-            except (OSError, ValueError):
-                host, pid = "", "0"
-            if host == socket.gethostname() and not _alive(int(pid)):
+                text = lock.read_text(encoding="utf-8", errors="replace")
+            except FileNotFoundError:
+                continue  # released between the two calls
+            host, pid, their_ticks = _parse_lock(text)
+            if host == socket.gethostname() and not same_process_alive(pid, their_ticks):
                 with contextlib.suppress(FileNotFoundError):
                     lock.unlink()
+                say(f"stepsph sweep: {lock}: taking over the lock of sweep pid {pid} on this "
+                    "host, which is no longer running")
                 continue
-            raise StoreError(f"{lock}: another sweep ({host} pid {pid}) is running on this "
-                             "folder; wait for it or delete the lock if it is gone") from None
+            who = f"{host} pid {pid}" if host else f"unreadable lock {text.strip()[:40]!r}"
+            raise StoreError(f"{lock}: another sweep ({who}) is running on this folder; wait "
+                             "for it or delete the lock if it is gone") from None
         with os.fdopen(fd, "w") as fh:
             fh.write(me + "\n")
         break
+    else:
+        raise StoreError(f"{lock}: cannot take the lock (it keeps changing); is another sweep "
+                         "starting on this folder?")
     try:
         yield
     finally:
@@ -250,16 +265,15 @@ def folder_lock(root: Path):
                 lock.unlink()
 
 
-def _alive(pid: int) -> bool:
-    if pid <= 0:
-        return False
+def _parse_lock(text: str) -> tuple[str, int, int | None]:
+    """(host, pid, start ticks or None) of a lock file; ("", 0, None) if it is not one."""
+    parts = text.split()
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        host, pid = parts[0], int(parts[1])
+        ticks = int(parts[2]) if len(parts) > 2 else None
+    except (IndexError, ValueError):
+        return "", 0, None
+    return host, pid, ticks
 
 
 def _run_locked(spec, root, t0, scheduler, n_workers, client, allowed_failures, progress, only

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import glob
 import importlib
+import json
 import math
 import os
 import shutil
@@ -171,28 +172,61 @@ SUMMARY_KEYS = ("eta", "E1", "E2", "h2", "v2", "H1", "q1", "h1", "v1", "q2")
 
 
 def _stage(name: str, cmd: list[str], run_dir: Path, timeout: float | None,
-           timings: dict[str, float], threads: int = 1) -> str:
-    """Run one stage, its output in ``run_dir/logs/<name>.log``; return its stdout."""
+           timings: dict[str, float], threads: int = 1, capture: bool = False) -> str:
+    """Run one stage, its output streamed to ``run_dir/logs/<name>.log`` as it comes.
+
+    The log exists from the stage's start, so a stage that times out or is killed leaves what
+    it wrote. ``capture`` keeps the stage's stdout for the caller (short outputs such as
+    ``stepsph render``'s paths), copying it into the log at the end; returns it ("" otherwise).
+    """
     logs = run_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     log = logs / f"{name}.log"
     # default one single-threaded process per core (python-stack.md: oversubscription)
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads)}
     t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout,
-                              check=False)
-    except subprocess.TimeoutExpired:
-        raise RunnerError(f"{name}: no result after {timeout:g} s (timeout_s); see {log}") from None
-    except OSError as exc:
-        raise RunnerError(f"{name}: cannot start {cmd[0]!r} ({exc})") from None
+    with open(log, "w", encoding="utf-8") as fh:
+        fh.write(f"$ {' '.join(map(str, cmd))}\n")
+        fh.flush()
+        try:
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE if capture else fh,
+                                    stderr=fh, text=True, env=env)
+        except OSError as exc:
+            raise RunnerError(f"{name}: cannot start {cmd[0]!r} ({exc})") from None
+        try:
+            stdout, _ = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            raise RunnerError(f"{name}: no result after {timeout:g} s (timeout_s); see {log}"
+                              ) from None
+        except BaseException:
+            proc.kill()
+            proc.communicate()
+            raise
+        if capture and stdout:
+            fh.write(stdout)
     timings[f"{name}_s"] = time.perf_counter() - t0
-    log.write_text(f"$ {' '.join(map(str, cmd))}\n{proc.stdout}{proc.stderr}", encoding="utf-8")
     if proc.returncode != 0:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
+        text = log.read_text(encoding="utf-8", errors="replace").strip().splitlines()[1:]
+        tail = text[-3:]
         raise RunnerError(f"{name} exited with status {proc.returncode}: {' | '.join(tail)} "
                           f"(log {log})")
-    return proc.stdout
+    return stdout or ""
+
+
+def check_run_finished(out_dir: Path) -> None:
+    """The solver's ``run.json`` says ``finished`` (not stopped, interrupted or diverged)."""
+    path = out_dir / "run.json"
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RunnerError(f"sphrun: cannot read {path} ({exc})") from None
+    status = info.get("status") if isinstance(info, dict) else None
+    if status != "finished":
+        raise RunnerError(f"sphrun: {path} says status {status!r}, not 'finished'"
+                          + (f": {info.get('message')}" if isinstance(info, dict)
+                             and info.get("message") else ""))
 
 
 def read_spillway_summary(path: Path) -> dict[str, Any]:
@@ -293,7 +327,7 @@ def pipeline_runner(params: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     for name, value in template_params(params).items():
         sets += ["--set", f"{name}={value}"]
     stdout = _stage("render", [*cmds["render"], params["template"], "-o", str(case_dir), *sets],
-                    run_dir, timeout, timings, threads)
+                    run_dir, timeout, timings, threads, capture=True)
     lines = stdout.strip().splitlines()
     xml = Path(lines[-1].strip()) if lines else None
     if xml is None or not xml.is_file():
@@ -312,6 +346,7 @@ def pipeline_runner(params: dict[str, Any], run_dir: Path) -> dict[str, Any]:
                        *params.get("gencase_args", [])], run_dir, timeout, timings, threads)
     _stage("sphrun", [*cmds["sphrun"], str(out_dir), "--quiet", *params.get("sphrun_args", [])],
            run_dir, timeout, timings, threads)
+    check_run_finished(out_dir)
     _stage("measuretool", [*cmds["measuretool"], str(out_dir), "-spillway", str(spill),
                            "-savecsv", str(meas / "Sweep"), "-quiet",
                            *params.get("measure_args", [])], run_dir, timeout, timings, threads)

@@ -1,7 +1,9 @@
 """Stand-in for the stage commands in pipeline-runner tests: ``python fake_stage.py STAGE ...``.
 
 Records its arguments in ``$FAKE_STAGE_LOG`` and writes what the real stage would leave for
-the next one; ``FAKE_STAGE_FAIL=STAGE`` makes that stage exit 2 with a message.
+the next one; ``FAKE_STAGE_FAIL=STAGE`` makes that stage exit 2 with a message,
+``FAKE_STAGE_STATUS`` is the status the fake sphrun leaves in run.json (default finished) and
+``FAKE_STAGE_SLEEP=sphrun`` makes it hang after its first line (for stage timeouts).
 """
 
 import json
@@ -23,6 +25,14 @@ if stage == "render":
     print(out / "Chute_Def.xml")
 elif stage == "gencase":
     Path(args[1]).mkdir(parents=True, exist_ok=True)
+elif stage == "sphrun":  # run.json as sphrun leaves it; FAKE_STAGE_STATUS for another ending
+    status = os.environ.get("FAKE_STAGE_STATUS", "finished")
+    Path(args[0], "run.json").write_text(json.dumps({"status": status, "message": ""}) + "\n")
+    print("sphrun: a line the log shows as it comes", flush=True)
+    if os.environ.get("FAKE_STAGE_SLEEP") == stage:
+        import time
+
+        time.sleep(60)
 elif stage == "measuretool":
     prefix = Path(args[args.index("-savecsv") + 1])
     prefix.parent.mkdir(parents=True, exist_ok=True)
