@@ -31,6 +31,7 @@ at a few step counts N. The analysis, in the order of method.md section 3:
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -42,7 +43,7 @@ import numpy as np
 import pandas as pd
 
 from postproc.errors import MeasureError
-from xmlcase.fileio import atomic_write_bytes, atomic_write_text
+from xmlcase.fileio import atomic_write_bytes, atomic_write_text, read_text
 
 REQUIRED = ("q", "alpha", "N", "eta")
 DENSE = 2001
@@ -96,12 +97,17 @@ def read_table(path: str | os.PathLike) -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
         raise OptimumError(f"{path}: table not found")
+    text = read_text(path, OptimumError)
+    head = text.split("\n", 1)[0]
+    sep = ";" if head.count(";") > head.count(",") else ","
+    lines = text.rstrip("\n").split("\n")
+    if not text.endswith("\n") and len(lines) > 1 and lines[-1].count(sep) < head.count(sep):
+        # a row cut short: a copy or a write that did not finish, not a smaller table
+        raise OptimumError(f"{path}: line {len(lines)} has {lines[-1].count(sep) + 1} fields, "
+                           f"the header {head.count(sep) + 1}: the file looks truncated")
     try:
-        with open(path, encoding="utf-8") as fh:
-            head = fh.readline()
-        sep = ";" if head.count(";") > head.count(",") else ","
-        return pd.read_csv(path, sep=sep)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        return pd.read_csv(io.StringIO(text), sep=sep)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise OptimumError(f"{path}: not a readable CSV table ({exc})") from None
 
 

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from postproc.errors import MeasureError
+from xmlcase.fileio import read_text
 
 _KEYWORDS = ("POINTS", "POINTSLIST", "POINTSENDLIST")
 _SPLIT = re.compile(r"[\s,;]+")
@@ -64,7 +65,7 @@ def read_points_file(path: str | os.PathLike) -> np.ndarray:
     if not path.is_file():
         raise MeasureError(f"{path}: points file not found")
     rows: list[tuple[int, list[str]]] = []
-    for lineno, raw in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for lineno, raw in enumerate(read_text(path, MeasureError).splitlines(), start=1):
         text = raw.split("#", 1)[0].strip()
         if text:
             rows.append((lineno, [t for t in _SPLIT.split(text) if t]))

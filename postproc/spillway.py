@@ -59,6 +59,7 @@ from postproc.hydraulics import (
     y90_v90,
 )
 from solver.snapshot import Snapshot
+from xmlcase.fileio import read_text
 
 
 @dataclass
@@ -84,7 +85,7 @@ class SpillwaySpec:
         if not path.is_file():
             raise MeasureError(f"{path}: spillway file not found")
         try:
-            raw = json.loads(path.read_text(encoding="utf-8"))
+            raw = json.loads(read_text(path, MeasureError))
         except json.JSONDecodeError as exc:
             raise MeasureError(f"{path}:{exc.lineno}: invalid JSON ({exc.msg})") from None
         if not isinstance(raw, dict) or "edges" not in raw:

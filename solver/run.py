@@ -28,7 +28,7 @@ from solver.assemble import make_stepper
 from solver.config import RunConfig
 from solver.integrators import DIVERGED_BOUNDARY, OUT_REASONS
 from solver.state import State, internal_axes, make_state, scratch_copy
-from xmlcase.fileio import atomic_write_text
+from xmlcase.fileio import atomic_write_text, read_text
 from xmlcase.processes import same_process_alive, start_ticks
 
 RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
@@ -691,10 +691,7 @@ def _set_aside_later(data: Path, part: int, log: RunLog) -> None:
 def _read_csv_rows(path: Path) -> list[tuple[int, list[str]]]:
     """(line number, row) of a CSV after its header; a last line without its newline (a write
     cut short by a kill) is dropped."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise RunLogError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = read_text(path, RunLogError)
     lines = text.split("\n")
     if lines and lines[-1] != "":
         lines = lines[:-1]

@@ -27,6 +27,7 @@ from templates.study.grid import (
 from templates.study.runners import RunnerError
 from templates.study.store import StoreError, collect, rebuild_table, run_dir
 from xmlcase.cliexit import fail
+from xmlcase.fileio import read_text
 
 
 def build_parser(prog: str = "stepsph sweep") -> argparse.ArgumentParser:
@@ -79,12 +80,9 @@ def build_spec(args: argparse.Namespace) -> tuple[SweepSpec, str]:
         spec, origin = load_spec(args.spec), args.spec
     elif saved.is_file() and not overrides:
         try:
-            raw = json.loads(saved.read_text(encoding="utf-8"))
+            raw = json.loads(read_text(saved, SpecError))
         except json.JSONDecodeError as exc:
             raise SpecError(f"{saved}:{exc.lineno}: invalid JSON ({exc.msg})") from None
-        except UnicodeDecodeError as exc:
-            raise SpecError(f"{saved}: not UTF-8 text ({exc.reason} at byte {exc.start})"
-                            ) from None
         if not isinstance(raw, dict):
             raise SpecError(f"{saved}: expected a JSON object (the sweep specification)")
         raw.pop("launched", None)

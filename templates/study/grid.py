@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from xmlcase.fileio import read_text
+
 #: method.md section 3: step counts, slopes [deg] (step height/length 1/3.5 ... 1.732) and
 #: unit discharges [m^2/s] of the study's 6 x 8 x 6 = 288 runs
 DEFAULT_N = (30, 40, 50, 60, 80, 100)
@@ -158,10 +160,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"{path}: specification file not found")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise SpecError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = read_text(path, SpecError)
     if path.suffix.lower() == ".json":
         try:
             raw = json.loads(text)
@@ -172,6 +171,9 @@ def load_spec(path: str | Path) -> SweepSpec:
             raw = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SpecError(f"{path}: invalid TOML ({exc})") from None
+    if not raw:
+        raise SpecError(f"{path}: empty specification (expected at least a [grid] table; "
+                        "leave --spec out for the default grid)")
     return spec_from_dict(raw, str(path))
 
 
