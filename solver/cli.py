@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         overrides = {"time_max": args.tmax, "time_out": args.tout, "cflnumber": args.cfl,
                      "dt_fixed": args.dtfixed}
         run_case(args.outdir, overrides=overrides, restart=args.restart, threads=args.threads,
-                 progress=None if args.quiet else sys.stderr, max_steps=args.max_steps,
+                 progress=None if args.quiet else sys.stderr, stream=sys.stdout,
+                 max_steps=args.max_steps,
                  overwrite=args.overwrite)
     except RunInterrupted as exc:
         print(f"sphrun: {exc.message}", file=sys.stderr)

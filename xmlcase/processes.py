@@ -42,11 +42,33 @@ def start_ticks(pid: int) -> int | None:
         return None
 
 
-def same_process_alive(pid: int, ticks: int | None) -> bool:
-    """True if ``pid`` runs and, where both start times are known, is the process recorded."""
+def start_epoch(pid: int) -> float | None:
+    """Start time of ``pid`` in seconds since the epoch (Linux ``/proc``), None if unknown."""
+    ticks = start_ticks(pid)
+    if ticks is None:
+        return None
+    try:
+        with open("/proc/stat", encoding="ascii", errors="replace") as fh:
+            btime = next(int(ln.split()[1]) for ln in fh if ln.startswith("btime "))
+        return btime + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, StopIteration, ValueError, IndexError):
+        return None
+
+
+def same_process_alive(pid: int, ticks: int | None, written_at: float | None = None) -> bool:
+    """True if ``pid`` runs and is, as far as can be told, the process that left the record.
+
+    ``ticks`` is the start time recorded with the pid (compared exactly); a record without
+    one (an older format) written at ``written_at`` (epoch seconds, e.g. the file's mtime)
+    cannot be from a process that started later.
+    """
     if not pid_alive(pid):
         return False
-    if ticks is None:
-        return True
-    now = start_ticks(pid)
-    return now is None or now == ticks
+    if ticks is not None:
+        now = start_ticks(pid)
+        return now is None or now == ticks
+    if written_at is not None:
+        started = start_epoch(pid)
+        # 2 s: btime is rounded to a second and ticks are coarse
+        return started is None or started <= written_at + 2.0
+    return True

@@ -239,10 +239,12 @@ def folder_lock(root: Path, say=None):
         except FileExistsError:
             try:
                 text = lock.read_text(encoding="utf-8", errors="replace")
+                written = lock.stat().st_mtime
             except FileNotFoundError:
                 continue  # released between the two calls
             host, pid, their_ticks = _parse_lock(text)
-            if host == socket.gethostname() and not same_process_alive(pid, their_ticks):
+            if host == socket.gethostname() and not same_process_alive(pid, their_ticks,
+                                                                      written):
                 with contextlib.suppress(FileNotFoundError):
                     lock.unlink()
                 say(f"stepsph sweep: {lock}: taking over the lock of sweep pid {pid} on this "
