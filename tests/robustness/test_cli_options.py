@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from postproc.cli import main as measuretool
@@ -151,3 +152,24 @@ def test_stage_log_streams_to_disk_before_a_timeout(tmp_path, monkeypatch):
     log = tmp_path / "run" / "logs" / "sphrun.log"
     assert str(log) in str(exc.value)
     assert "a line the log shows as it comes" in log.read_text()
+
+
+def test_sphrun_buffer_without_zone_is_one_line(tmp_path, capsys):
+    """A particle set whose inlet buffer particle has no zone (solver.inflow.attach's check)
+    is bad input naming the file, not a ValueError traceback."""
+    import dataclasses
+
+    from conftest import render_and_generate
+
+    from solver.cli import main as sphrun
+    from xmlcase.particleset import NO_ZONE, read_particleset, write_particleset
+
+    _, case = render_and_generate(tmp_path, "channel", 0.02, length=0.4)
+    (path,) = case.glob("*.particles.npz")
+    pset = read_particleset(path)
+    zone = pset.zone.copy()
+    zone[int(np.flatnonzero(pset.ptype == 3)[0])] = NO_ZONE
+    write_particleset(path, dataclasses.replace(pset, zone=zone))
+    assert sphrun([str(case), "--quiet", "--max-steps", "1"]) == 2
+    msg = one_error(capsys)
+    assert path.name in msg and "no valid zone index" in msg

@@ -64,19 +64,14 @@ def expect_clean_error(capsys, status: int, what: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def built(dambreak_case, tmp_path_factory):
     """dambreak2d at dp = 0.04: its case XML, the gencase output and a 2-snapshot run."""
-    root = tmp_path_factory.mktemp("fuzz")
-    subprocess.run([str(BIN / "stepsph"), "render", "dambreak2d", "-o", str(root / "def"),
-                    "--set", "dp=0.04"], check=True, capture_output=True)
-    (xml,) = (root / "def").glob("*_Def.xml")
-    subprocess.run([str(BIN / "gencase"), str(xml), str(root / "case"), "-save:-all"],
-                   check=True, capture_output=True)
-    run = root / "run"
-    shutil.copytree(root / "case", run)
+    xml, case = dambreak_case
+    run = tmp_path_factory.mktemp("fuzz") / "run"
+    shutil.copytree(case, run)
     subprocess.run([str(BIN / "sphrun"), str(run), "--tmax", "0.002", "--tout", "0.001",
                     "--quiet"], check=True, capture_output=True)
-    return {"xml": xml, "case": root / "case", "run": run}
+    return {"xml": xml, "case": case, "run": run}
 
 
 def test_gencase_damaged_case_file(built, tmp_path, capsys):

@@ -46,7 +46,7 @@ def test_crest_end_depth_is_critical(tmp_path):
     snaps = [read_snapshot(p) for p in list_snapshots(out / "data")]
     late = [s for s in snaps if s.time >= 3.0 - 1e-9]
     depth = np.mean([_depth_at(s, X_CREST_END - DC) for s in late])
-    assert abs(depth / DC - 1) < 0.10, depth / DC
+    assert abs(depth / DC - 1) < 0.05, depth / DC  # the README's claim: within 5 % of dc
     # subcritical on the upstream part of the crest, supercritical at the brink
     assert np.mean([_depth_at(s, X_CREST_START + 0.1) for s in late]) > DC
     assert np.mean([_depth_at(s, X_CREST_END - 0.5 * DP) for s in late]) < DC

@@ -30,14 +30,8 @@ TOUT = "0.01"
 
 
 @pytest.fixture(scope="module")
-def case_dir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("faults")
-    subprocess.run([str(BIN / "stepsph"), "render", "dambreak2d", "-o", str(root / "def"),
-                    "--set", "dp=0.04"], check=True, capture_output=True)
-    (xml,) = (root / "def").glob("*_Def.xml")
-    subprocess.run([str(BIN / "gencase"), str(xml), str(root / "case"), "-save:-all"],
-                   check=True, capture_output=True)
-    return root / "case"
+def case_dir(dambreak_case):
+    return dambreak_case[1]
 
 
 @pytest.fixture(scope="module")

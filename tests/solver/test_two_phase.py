@@ -168,6 +168,9 @@ def test_dam_break_with_air_is_stable(tmp_path):
                 time_out=0.05)
     summary = run_case(out, progress=None, stream=None, threads=1)
     assert summary["status"] == "finished", summary["message"]
+    # the density bands below are the RhopOut limits the solver enforces by removing the
+    # particles outside them: they hold for what is left only if nothing was removed
+    assert summary["particles_out"] == 0
     s = snap_io.read_snapshot(snap_io.list_snapshots(out / "data")[-1])
     assert s.phase is not None and s.time >= 0.15
     fluid = s.ptype == 1
@@ -280,21 +283,36 @@ def test_rising_bubble_starts_with_the_added_mass_acceleration(tmp_path):
     assert rise == pytest.approx(0.5 * a * t[-1] ** 2, rel=0.15), (t[-1], rise)
 
 
+# Hysing et al. (2009), "Quantitative benchmark computations of two-dimensional bubble
+# dynamics", Int. J. Numer. Meth. Fluids 60, 1259-1288, test case 2, FEATFLOW (TP2D) results
+HYSING_V_MAX, HYSING_T_V_MAX = 0.2502, 0.7316  # first maximum of the rise velocity [m/s], [s]
+HYSING_ZC_T3 = 1.1377  # centroid height at t = 3 s [m]
+
+
 @pytest.mark.slow
-def test_rising_bubble_rises_connected(tmp_path):
-    """To t = 1 s: the bubble rises and stays connected; prints the rise velocity for the
-    comparison with Hysing et al. (2009) test case 2 (maximum 0.25 m/s near t = 0.73 s,
-    with surface tension, which this model lacks)."""
+def test_rising_bubble_against_hysing_case_2(tmp_path):
+    """To t = 3 s at dp 0.05: the bubble stays connected; its rise velocity at the time of the
+    reference's first maximum within 10 % of that maximum, and its centroid at t = 3 s within
+    5 % of the reference's (Hysing et al. 2009 test case 2, FEATFLOW: 0.2502 m/s at
+    t = 0.7316 s; 1.1377 m at t = 3 s). This model has no surface tension (sigma = 1.96 in the
+    reference), which holds the reference bubble together and slows it after the maximum: the
+    README records 0.267 m/s at t = 0.73 s (+7 %) and a bubble still accelerating at t = 1 s.
+    Several minutes on one thread, hence slow."""
     dp = 0.05
-    out = _bubble_case(tmp_path, dp, time_max=1.0)
+    out = _bubble_case(tmp_path, dp, time_max=3.0)
     summary = run_case(out, progress=None, stream=None, threads=1)
     assert summary["status"] == "finished" and summary["particles_out"] == 0
     t, zc, comps = bubble_track(out, dp)
-    assert np.all(comps == 1), comps
+    early = t <= 1.0 + 1e-9
+    assert np.all(comps[early] == 1), comps
     v = np.gradient(zc, t)
-    for tt in (0.25, 0.5, 0.73, 1.0):
-        print(f"t={tt:.2f}  rise velocity {np.interp(tt, t, v):.4f} m/s")
-    assert zc[-1] - zc[0] > 0.1
+    v_ref_time = float(np.interp(HYSING_T_V_MAX, t, v))
+    zc_3 = float(np.interp(3.0, t, zc))
+    print(f"rise velocity at t = {HYSING_T_V_MAX} s: {v_ref_time:.4f} m/s "
+          f"(reference maximum {HYSING_V_MAX}); centroid at t = 3 s: {zc_3:.4f} m "
+          f"(reference {HYSING_ZC_T3})")
+    assert v_ref_time == pytest.approx(HYSING_V_MAX, rel=0.10)
+    assert zc_3 == pytest.approx(HYSING_ZC_T3, rel=0.05)
 
 
 def test_sphrun_refuses_a_two_phase_case_without_phase_array(tmp_path, capsys):

@@ -101,7 +101,8 @@ def test_still_tank_3d(kernel):
     p + rho0 g (z - dp/2) over the interior (the hydrostatic offset), averaged over 0.2-0.4 s.
     The cubic spline (with Monaghan's tensile correction) keeps the pressure but not the
     velocity criterion at this resolution: measured |u|max = 0.021 sqrt(gH) at 0.4 s
-    (Wendland 0.008), so only the Wendland kernel is held to |u|max < 0.02 sqrt(gH).
+    (Wendland 0.008). Both are held to |u|max < 0.02 sqrt(gH); the cubic's miss is reported
+    as an expected failure with the measured value, not hidden under a wider bound.
     """
     dp, depth = 0.05, 0.4
     arrs, c = tank_3d(dp, 0.5, 0.3, depth)
@@ -127,10 +128,11 @@ def test_still_tank_3d(kernel):
     p_bed = samples[:, 0].mean()
     assert p_bed / (1000.0 * G * depth) == pytest.approx(1.0, abs=0.03)
     umax = samples[:, 1].max() / math.sqrt(G * depth)
-    if kernel == Kernel.WENDLAND:
-        assert umax < 0.02
-    else:
-        assert umax < 0.05  # bounded; see the docstring
+    if kernel == Kernel.CUBIC and umax >= 0.02:
+        # the criterion, not a wider bound: the cubic spline misses it here (docstring)
+        pytest.xfail(f"cubic spline, 3-D, dp 0.05: |u|max = {umax:.4f} sqrt(gH), criterion "
+                     "0.02 (validation-data.md s. 2)")
+    assert umax < 0.02
 
 
 def dambreak(dp, times, integrator=StepAlgorithm.VERLET):

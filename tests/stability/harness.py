@@ -32,6 +32,9 @@ phases) are checked the same way with three generalisations:
 * **density** per phase: the same pressure bound ``|p| <= rho0_w c0_w U`` turned into each
   phase's density band by its own Tait equation (the air in contact with the water carries
   the water's pressure; air rho0 1.18 kg/m^3);
+* **mass** with two phases and exclusions or zones: the fluid's mass equals what is left of
+  the initial fluid (by particle id, at its initial mass; no particle changes phase) plus the
+  particles that came in at their phase's particle mass;
 * **mass** with zones: fluid in the run + excluded = initial + sum of what entered through the
   inlets - what left through the outlets (``solver.inflow.balance``: ``entered``/``left``),
   all particles + excluded = initial + buffer particles created - particles the zones removed
@@ -234,6 +237,14 @@ def run_checked(st: State, t_end: float, width: float | None, u_scale: float,
     # the mass of one particle of each phase (water 0, air 1)
     m_phase = {int(k): float(st.arrays["mass"][: st.n][fl0 & (ph0 == k)][0])
                for k in np.unique(ph0[fl0])} if ph0 is not None else {}
+    # each initial fluid particle's mass and phase by id: the two-phase mass balance with
+    # exclusions and zones follows the particles, not the phase constants alone
+    ids0 = st.arrays["idp"][: st.n][fl0].astype(np.int64)
+    m0_by_id = np.full(int(ids0.max()) + 1 if len(ids0) else 0, np.nan)
+    m0_by_id[ids0] = st.arrays["mass"][: st.n][fl0]
+    ph0_by_id = np.zeros(len(m0_by_id), dtype=np.int64)
+    if ph0 is not None:
+        ph0_by_id[ids0] = ph0[fl0]
     ke0, pe0 = _energy(st, fl0)
     zoned = st.zones is not None
     feeds = False  # a zone that brings energy in: a fixed inflow velocity above 0
@@ -340,8 +351,19 @@ def run_checked(st: State, t_end: float, width: float | None, u_scale: float,
             expect = mass0 + (entered - left - st.n_out) * m_part
         elif st.n_out == 0 and not zoned:
             expect = mass0
-        else:  # the phases of excluded and zone-exchanged particles are not kept: counts only
-            expect = mass
+        else:  # what is left of the initial fluid at its initial masses + the newcomers at
+            # their phase's particle mass
+            ids = a["idp"][:n][fl].astype(np.int64)
+            known = ids < len(m0_by_id)
+            known[known] = np.isfinite(m0_by_id[ids[known]])
+            swapped = known & (ph[fl] != ph0_by_id[np.where(known, ids, 0)])
+            if swapped.any():
+                raise _fail("mass", st, f"{int(swapped.sum())} fluid particle(s) changed "
+                            "phase", int(np.flatnonzero(fl)[np.flatnonzero(swapped)[0]]))
+            newcomers = ph[fl][~known]
+            expect = float(m0_by_id[ids[known]].sum()) + sum(
+                m_phase.get(int(k), np.nan) * int((newcomers == k).sum())
+                for k in np.unique(newcomers))
         # Without zones every particle is accounted for; with zones the fluid balance (the
         # inlet/outlet buffers are the zones' bookkeeping, not fluid) and the boundary count.
         n_bnd = int(np.count_nonzero(a["ptype"][:n] == 0))

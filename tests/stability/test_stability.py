@@ -234,3 +234,34 @@ def test_two_phase_run_up_leaves_through_the_open_top(tmp_path):
     assert rep.n_out == 0 and math.isfinite(rep.air_rho_min)
     entered, left, created, removed = rep.zone_totals
     assert left > 0  # the run-up's water (and air) left through the top
+
+
+def test_two_phase_mass_check_follows_the_particles(tmp_path, monkeypatch):
+    """With zones the two-phase mass check is a balance, not the mass compared with itself:
+    an air particle turned into water (its mass, phase and density made water's, so the count,
+    the per-phase particle masses and the density bands all still hold) is caught."""
+    import harness
+    from harness import template_state
+
+    st = template_state("channel", {"dp": 0.02, "length": 0.4, "two_phase": "true"}, tmp_path)
+    make = harness.make_stepper
+
+    class Swapping:
+        def __init__(self, s):
+            self.inner = make(s)
+
+        def step(self, s):
+            res = self.inner.step(s)
+            if s.step == 3:  # after the third step: one air particle becomes water
+                a, n = s.arrays, s.n
+                air = np.flatnonzero((a["ptype"][:n] == 1) & (a["phase"][:n] == 1))
+                water = np.flatnonzero((a["ptype"][:n] == 1) & (a["phase"][:n] == 0))
+                i = air[0]
+                a["phase"][i] = 0
+                a["mass"][i] = a["mass"][water[0]]
+                a["rho"][i] = a["rho"][water[0]]
+            return res
+
+    monkeypatch.setattr(harness, "make_stepper", Swapping)
+    with pytest.raises(InstabilityError, match="changed phase"):
+        run_checked(st, 0.01, None, u_scale=1.0, check_every=1)

@@ -92,14 +92,10 @@ def test_demo_failed_stage_names_stage_and_log(tmp_path, monkeypatch):
 
 
 def test_demo_tiny_real_run(tmp_path):
+    # the solver runs inlet/outlet zones (issue 4): a failing stage is a failure, not a skip
     lines = []
-    try:
-        report = run_demo(tmp_path / "d", dp=0.025, tmax=0.1, threads=1,
-                          sets=["time_out=0.02"], say=lines.append, timeout_s=600)
-    except DemoError as exc:
-        if str(exc).startswith("sphrun") and "not supported" in str(exc):
-            pytest.skip(f"the solver does not run inlet zones yet: {exc}")
-        raise
+    report = run_demo(tmp_path / "d", dp=0.025, tmax=0.1, threads=1, sets=["time_out=0.02"],
+                      say=lines.append, timeout_s=600)
     assert report == tmp_path / "d" / "report" / "REPORT.md"
     text = report.read_text()
     assert "dp | 0.025 m" in text
