@@ -201,7 +201,7 @@ def run_one(r: dict, workdir: Path) -> dict:
     # on the other jobs, the CPU time far less. It includes the kernel load from the cache.
     cpu0 = time.process_time()
     s = run_case(out, overrides={"time_max": r["t_end"], "time_out": tout}, threads=1,
-                 progress=sys.stderr, stream=None)
+                 progress=sys.stderr, stream=None, overwrite=True)
     cpu_s = time.process_time() - cpu0
     if s["status"] != "finished":
         raise RuntimeError(f"{r['label']} dp {r['dp']}: {s['status']}: {s['message']}")

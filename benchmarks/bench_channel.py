@@ -96,7 +96,7 @@ def main() -> int:
                       args.two_phase)
         t0 = time.perf_counter()
         cmd = [str(BIN / "sphrun"), str(out), "--tmax", repr(tmax), "--tout",
-               repr(period / 4), "--threads", str(args.threads)]
+               repr(period / 4), "--threads", str(args.threads), "--overwrite"]
         rc = subprocess.run(cmd).returncode
         wall = time.perf_counter() - t0
         summary = json.loads((out / "run.json").read_text())

@@ -144,7 +144,8 @@ def main() -> None:
                     args.chi, args.beta, args.air_top)
         print(f"{label}: running to t = {t_max:.4f} s (T = {args.T:g}) in {out}", flush=True)
         t0 = time.perf_counter()
-        summary = run_case(out, threads=args.threads, progress=sys.stderr, stream=None)
+        summary = run_case(out, threads=args.threads, progress=sys.stderr, stream=None,
+                           overwrite=True)
         summary["total_s"] = time.perf_counter() - t0
         cfg = json.loads((out / "run.json").read_text())
         times, fronts, rec = water_fronts(out / "data")

@@ -53,7 +53,7 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
     t_gen = time.perf_counter() - t0
     tout = args.tout or args.tmax
     s = run_case(out, overrides={"time_max": args.tmax, "time_out": tout},
-                 threads=args.threads, progress=sys.stderr, stream=None)
+                 threads=args.threads, progress=sys.stderr, stream=None, overwrite=True)
     print(f"case            {template} dp={args.dp} ({s['particles']:,} particles, "
           f"features {s['features']})")
     print(f"threads         {s['threads']}")

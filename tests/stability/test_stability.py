@@ -238,8 +238,10 @@ def test_two_phase_run_up_leaves_through_the_open_top(tmp_path):
 
 def test_two_phase_mass_check_follows_the_particles(tmp_path, monkeypatch):
     """With zones the two-phase mass check is a balance, not the mass compared with itself:
-    an air particle turned into water (its mass, phase and density made water's, so the count,
-    the per-phase particle masses and the density bands all still hold) is caught."""
+    an air particle turned into water (its mass, phase and density made water's, so at the
+    check right after the swap the count, the per-phase particle masses and the density bands
+    all still hold) is caught there. Before, the swap went unseen by the mass check (the
+    density band caught the particle a step later, once the solver had moved its density)."""
     import harness
     from harness import template_state
 
