@@ -718,7 +718,11 @@ def trim_logs(outdir: Path, part: int, t_part: float) -> None:
     ):
         if not path.is_file():
             continue
-        first = path.read_text(encoding="utf-8", errors="replace").split("\n", 1)[0]
+        text = path.read_text(encoding="utf-8", errors="replace")
+        if "\n" not in text:  # not even the header was written whole (killed at once):
+            atomic_write_text(path, "")  # the next append writes the header (zone columns too)
+            continue
+        first = text.split("\n", 1)[0]
         head = next(csv.reader([first]), [])
         if head[:len(expected)] != expected:
             raise RunLogError(f"{path}:1: {first[:60]!r} is not the {path.name} header "

@@ -77,6 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"stepsph: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("stepsph: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, no traceback
+        from xmlcase.cliexit import fail
+
+        return fail("stepsph", f"{type(exc).__name__}: {exc}", 1, internal=True)
     for key, path in paths.items():
         if key != "xml":
             print(path)
