@@ -71,14 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         from solver.config import ConfigError
-        from solver.run import (
-            DivergenceError,
-            RunExistsError,
-            RunFailed,
-            RunInterrupted,
-            RunLogError,
-            run_case,
-        )
+        from solver.run import DivergenceError, RunFailed, RunInterrupted, run_case
+        from solver.runfolder import RunExistsError
+        from solver.runlog import RunLogError
         from solver.snapshot import SnapshotError
         from xmlcase.errors import CaseError
         from xmlcase.particleset import ParticleSetError

@@ -6,8 +6,6 @@ run summary (also written to ``outdir/run.json``).
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
@@ -17,7 +15,6 @@ import socket
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -27,72 +24,22 @@ from solver import snapshot as snap_io
 from solver.assemble import make_stepper
 from solver.config import RunConfig
 from solver.integrators import DIVERGED_BOUNDARY, OUT_REASONS
+from solver.runfolder import (
+    RunExistsError,
+    check_not_running,
+    earlier_run,
+    pick_restart,
+    remove_earlier_run,
+    set_aside_later,
+)
+from solver.runlog import RunLog, trim_logs
 from solver.state import State, internal_axes, make_state, scratch_copy
-from xmlcase.fileio import atomic_write_text, read_text
-from xmlcase.processes import same_process_alive, start_ticks
-
-RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
-PARTOUT_HEADER = ["time", "idp", "x", "y", "z", "vx", "vy", "vz", "rho", "reason"]
+from xmlcase.fileio import atomic_write_text
+from xmlcase.processes import start_ticks
 
 
 class DivergenceError(RuntimeError):
     """The simulation produced non-finite values or a runaway density."""
-
-
-@dataclass
-class RunLog:
-    """Run.csv rows, PartOut.csv rows and the text log, appended to their files.
-
-    Rows and lines wait in memory until :meth:`flush` appends them (one write per file, so a
-    long run costs the same per snapshot at its end as at its start); the files are only
-    rewritten, atomically, when a restart cuts them back (:func:`trim_logs`).
-    """
-
-    outdir: Path
-    rows: list[list[Any]] = field(default_factory=list)
-    partout: list[list[Any]] = field(default_factory=list)
-    lines: list[str] = field(default_factory=list)
-    stream: TextIO | None = None
-    #: Run.csv columns after RUN_CSV_HEADER (inlet/outlet zones: solver.inflow.csv_header)
-    extra_header: list[str] = field(default_factory=list)
-
-    def log(self, msg: str) -> None:
-        self.lines.append(msg)
-        if self.stream is not None:
-            print(msg, file=self.stream, flush=True)
-
-    def flush(self) -> None:
-        """Append the waiting rows and lines to Run.csv, data/PartOut.csv and Run.out."""
-        _append_csv(self.outdir / "Run.csv", RUN_CSV_HEADER + self.extra_header, self.rows)
-        if self.partout:
-            _append_csv(self.outdir / "data" / "PartOut.csv", PARTOUT_HEADER, self.partout)
-        if self.lines:
-            _append_text(self.outdir / "Run.out", "".join(f"{ln}\n" for ln in self.lines))
-        self.rows.clear()
-        self.partout.clear()
-        self.lines.clear()
-
-
-def _append_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(text)
-
-
-def _csv_text(header: list[str] | None, rows: list[list[Any]]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    if header is not None:
-        w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()
-
-
-def _append_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
-    """Append ``rows`` to the CSV ``path``, with ``header`` first if the file is new."""
-    new = not path.is_file() or path.stat().st_size == 0
-    if rows or new:
-        _append_text(path, _csv_text(header if new else None, rows))
 
 
 def _versions() -> dict[str, str]:
@@ -586,160 +533,6 @@ def find_case(outdir: Path) -> tuple[Path, Path]:
     return xml, psets[0]
 
 
-class RunExistsError(ValueError):
-    """The output folder holds an earlier run and neither a restart nor overwrite was asked."""
-
-
-class RunLogError(ValueError):
-    """Run.csv or data/PartOut.csv of a run to continue cannot be read (names file and line)."""
-
-
-#: files of a run besides its snapshots (relative to the output folder)
-RUN_FILES = ("run.json", "Run.csv", "Run.out", "data/PartOut.csv")
-
-
-def earlier_run(outdir: Path) -> list[str]:
-    """What in ``outdir`` belongs to an earlier run (snapshots, logs); empty if nothing."""
-    found = [p.name for p in snap_io.list_snapshots(outdir / "data")]
-    found += [name for name in RUN_FILES if (outdir / name).exists()]
-    return found
-
-
-def _stale_temporaries(data: Path) -> list[Path]:
-    """Temporary files of atomic snapshot writes cut short (a killed run leaves one)."""
-    return sorted(data.glob(".Part_*.tmp")) + sorted(data.glob(".PartOut.csv.*.tmp"))
-
-
-def _remove_earlier_run(outdir: Path, log: RunLog) -> None:
-    """``--overwrite``: delete the snapshots and logs of the earlier run, saying what went."""
-    data = outdir / "data"
-    snaps = snap_io.list_snapshots(data)
-    for p in snaps + _stale_temporaries(data):
-        p.unlink()
-    gone = [name for name in RUN_FILES if (outdir / name).exists()]
-    for name in gone:
-        (outdir / name).unlink()
-    if snaps or gone:
-        log.log(f"sphrun: --overwrite: removed the earlier run in {outdir} ({len(snaps)} "
-                f"snapshots{', ' if gone else ''}{', '.join(gone)})")
-
-
-def _check_not_running(outdir: Path) -> None:
-    """Refuse to write where another sphrun on this host is running (its run.json says so)."""
-    try:
-        info = json.loads((outdir / "run.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return
-    if not isinstance(info, dict) or info.get("status") != "running":
-        return
-    pid = info.get("pid")
-    if (info.get("host") == socket.gethostname() and isinstance(pid, int) and pid > 0
-            and pid != os.getpid() and same_process_alive(pid, info.get("start_ticks"))):
-        raise RunExistsError(f"{outdir}: another sphrun (pid {pid}) is running in this folder "
-                             "(run.json); wait for it or stop it first")
-
-
-def _pick_restart(data: Path, restart: str | int, log: RunLog) -> tuple[int, snap_io.Snapshot]:
-    """The snapshot to continue from: PART, or the last one that reads (named if others did
-    not)."""
-    files = snap_io.list_snapshots(data)
-    if not files:
-        raise snap_io.SnapshotError(f"{data}: no snapshots to restart from")
-    if str(restart) != "last":
-        path = snap_io.snapshot_path(data, int(restart))
-        if not path.is_file():
-            raise snap_io.SnapshotError(
-                f"{path}: no such snapshot (there are {files[0].name} to {files[-1].name})")
-        return int(restart), snap_io.read_snapshot(path, restart=True)
-    bad: list[str] = []
-    for path in reversed(files):
-        try:
-            snap = snap_io.read_snapshot(path, restart=True)
-        except snap_io.SnapshotError as exc:
-            bad.append(str(exc))
-            continue
-        if bad:
-            log.log(f"sphrun: warning: {len(bad)} later snapshot(s) unreadable ({bad[0]}); "
-                    f"continuing from {path.name}, the last readable snapshot")
-        return snap_io.snapshot_number(path), snap
-    raise snap_io.SnapshotError(f"{data}: no readable snapshot to restart from ({bad[0]})")
-
-
-def _set_aside_later(data: Path, part: int, log: RunLog) -> None:
-    """Move the snapshots after ``part`` (of the run being continued) to a folder of their own,
-    so the new series is not mixed with the old one and nothing is deleted unasked."""
-    later = [p for p in snap_io.list_snapshots(data) if snap_io.snapshot_number(p) > part]
-    for tmp in _stale_temporaries(data):
-        tmp.unlink()
-        log.log(f"sphrun: removed {tmp.name}, a snapshot write cut short")
-    if not later:
-        return
-    stamp = time.strftime("%Y%m%dT%H%M%S")
-    dest = data / f"superseded-{stamp}"
-    k = 1
-    while dest.exists():
-        k += 1
-        dest = data / f"superseded-{stamp}-{k}"
-    dest.mkdir()
-    for p in later:
-        os.replace(p, dest / p.name)
-    log.log(f"sphrun: restart from Part_{part:04d}: moved {len(later)} later snapshot(s) "
-            f"({later[0].name} to {later[-1].name}) of the earlier run to "
-            f"{dest.relative_to(data.parent)}/")
-
-
-def _read_csv_rows(path: Path) -> list[tuple[int, list[str]]]:
-    """(line number, row) of a CSV after its header; a last line without its newline (a write
-    cut short by a kill) is dropped."""
-    text = read_text(path, RunLogError)
-    lines = text.split("\n")
-    if lines and lines[-1] != "":
-        lines = lines[:-1]
-    rows = []
-    for lineno, row in enumerate(csv.reader(lines[1:]), start=2):
-        if row:
-            rows.append((lineno, row))
-    return rows
-
-
-def trim_logs(outdir: Path, part: int, t_part: float) -> None:
-    """Cut Run.csv back to the rows up to ``part`` and PartOut.csv to the rows up to
-    ``t_part`` (atomic rewrites, once per restart); Run.out is a history and kept whole.
-
-    Raises
-    ------
-    RunLogError
-        A row that is not a Run.csv / PartOut.csv row (e.g. a hand-edited file).
-    """
-    for path, expected, keep, what in (
-        (outdir / "Run.csv", RUN_CSV_HEADER, lambda row: int(row[0]) <= part, "part number"),
-        (outdir / "data" / "PartOut.csv", PARTOUT_HEADER, lambda row: float(row[0]) <= t_part,
-         "time"),
-    ):
-        if not path.is_file():
-            continue
-        text = path.read_text(encoding="utf-8", errors="replace")
-        if "\n" not in text:  # not even the header was written whole (killed at once):
-            atomic_write_text(path, "")  # the next append writes the header (zone columns too)
-            continue
-        first = text.split("\n", 1)[0]
-        head = next(csv.reader([first]), [])
-        if head[:len(expected)] != expected:
-            raise RunLogError(f"{path}:1: {first[:60]!r} is not the {path.name} header "
-                              f"({','.join(expected)}); restore the file or delete it")
-        kept = []
-        for lineno, row in _read_csv_rows(path):
-            try:
-                ok = keep(row)
-            except (ValueError, IndexError):
-                raise RunLogError(f"{path}:{lineno}: expected a {what} in the first column, "
-                                  f"got {(row[0] if row else '')!r}; restore the file or "
-                                  "delete it") from None
-            if ok:
-                kept.append(row)
-        atomic_write_text(path, _csv_text(head, kept))
-
-
 def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
              restart: str | int | None = None, threads: int | None = None,
              progress: TextIO | None = sys.stderr, stream: TextIO | None = sys.stdout,
@@ -776,7 +569,7 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"{pset_path}: a phase array needs a two-phase case (<phases> with an "
                           "air phase) and a two-phase case needs the phase array; run gencase "
                           "again")
-    _check_not_running(outdir)
+    check_not_running(outdir)
     log = RunLog(outdir, stream=stream)
     data = outdir / "data"
     if restart is None:
@@ -796,12 +589,12 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
             except ValueError as exc:
                 raise ParticleSetError(f"{pset_path}: {exc}; run gencase again") from None
         if overwrite:
-            _remove_earlier_run(outdir, log)
+            remove_earlier_run(outdir, log)
         part = 0
         write_first = True
         log.log(f"sphrun: case {cfg.name}, {st.n} particles, features {cfg.features.as_dict()}")
     else:
-        part, snap = _pick_restart(data, restart, log)
+        part, snap = pick_restart(data, restart, log)
         path = snap_io.snapshot_path(data, part)
         try:
             st = state_from_snapshot(cfg, snap)
@@ -811,7 +604,7 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
             raise snap_io.SnapshotError(f"{path}: does not fit the case {xml.name} ({exc})"
                                         ) from None
         trim_logs(outdir, part, snap.time)
-        _set_aside_later(data, part, log)
+        set_aside_later(data, part, log)
         write_first = False
         log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s, "
                 f"TimeOut {cfg.time_out:g} s: next output at "
