@@ -6,14 +6,15 @@ run summary (also written to ``outdir/run.json``).
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
+import os
 import resource
+import signal
+import socket
 import sys
+import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -23,50 +24,24 @@ from solver import snapshot as snap_io
 from solver.assemble import make_stepper
 from solver.config import RunConfig
 from solver.layout import DIVERGED_BOUNDARY, OUT_REASONS
+from solver.runfolder import (
+    RunExistsError,
+    check_not_running,
+    earlier_run,
+    pick_restart,
+    remove_earlier_run,
+    set_aside_later,
+)
+from solver.runlog import RunLog, trim_logs
 from solver.state import State, internal_axes, make_state, scratch_copy
 from solver.terms import tait_pressure
 from solver.threads import policy as threads_policy
 from xmlcase.fileio import atomic_write_text
-
-RUN_CSV_HEADER = ["part", "time", "steps", "dt", "particles", "particles_out", "wall_s"]
-PARTOUT_HEADER = ["time", "idp", "x", "y", "z", "vx", "vy", "vz", "rho", "reason"]
+from xmlcase.processes import start_ticks
 
 
 class DivergenceError(RuntimeError):
     """The simulation produced non-finite values or a runaway density."""
-
-
-@dataclass
-class RunLog:
-    """Run.csv rows, PartOut.csv rows and the text log, written atomically."""
-
-    outdir: Path
-    rows: list[list[Any]] = field(default_factory=list)
-    partout: list[list[Any]] = field(default_factory=list)
-    lines: list[str] = field(default_factory=list)
-    stream: TextIO | None = None
-    #: Run.csv columns after RUN_CSV_HEADER (inlet/outlet zones: solver.inflow.csv_header)
-    extra_header: list[str] = field(default_factory=list)
-
-    def log(self, msg: str) -> None:
-        self.lines.append(msg)
-        if self.stream is not None:
-            print(msg, file=self.stream, flush=True)
-
-    def flush(self) -> None:
-        def table(header, rows):
-            buf = io.StringIO()
-            w = csv.writer(buf, lineterminator="\n")
-            w.writerow(header)
-            w.writerows(rows)
-            return buf.getvalue()
-
-        atomic_write_text(self.outdir / "Run.csv", table(RUN_CSV_HEADER + self.extra_header,
-                                                              self.rows))
-        if self.partout:
-            atomic_write_text(self.outdir / "data" / "PartOut.csv",
-                              table(PARTOUT_HEADER, self.partout))
-        atomic_write_text(self.outdir / "Run.out", "\n".join(self.lines) + "\n")
 
 
 def _versions() -> dict[str, str]:
@@ -243,12 +218,99 @@ def _fmt_s(s: float) -> str:
     return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped the run; a last snapshot was written (``message`` says which).
+
+    A ``KeyboardInterrupt`` so that a caller who does not look for it stops as on Ctrl-C.
+    """
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.message = message
+        self.signum = signum
+
+
+class RunFailed(RuntimeError):
+    """The run stopped on an unexpected error (a full disk, a bug); the message names it and
+    the last good snapshot. The original exception is its ``__cause__``."""
+
+
+def next_output_time(t: float, time_out: float) -> float:
+    """The first output time ``k * time_out`` (k integer) after ``t``.
+
+    The schedule is anchored at t = 0, so a restart (from any time, with any TimeOut) goes on
+    with the times an uninterrupted run with that TimeOut writes, and a step longer than
+    TimeOut skips the outputs it jumped over instead of writing one per step to catch up.
+    """
+    k = math.floor(t / time_out) + 1
+    while k * time_out <= t:  # t / time_out rounded down to just below an integer
+        k += 1
+    return k * time_out
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM handler for the run loop: remembers the signal, the loop stops cleanly.
+
+    A second signal gets the default behaviour (Ctrl-C twice stops at once). Handlers can only
+    be installed from the main thread; elsewhere the loop runs without them.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+
+    def __enter__(self) -> _StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self.previous[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+
+
+def _summary_base(st: State, status: str) -> dict[str, Any]:
+    return {"case": st.cfg.name, "status": status, "host": socket.gethostname(),
+            "pid": os.getpid(), "start_ticks": start_ticks(os.getpid())}
+
+
+def _write_run_json(outdir: Path, summary: dict[str, Any], log: RunLog) -> None:
+    """run.json, atomically; a failure (full disk) is reported, not raised over the real one."""
+    try:
+        atomic_write_text(outdir / "run.json", json.dumps(summary, indent=2) + "\n")
+    except OSError as exc:
+        log.log(f"warning: cannot write {outdir / 'run.json'}: {exc.strerror or exc}")
+
+
+def _continue_hint(outdir: Path) -> str:
+    return f"continue with: sphrun {outdir} --restart last"
+
+
 def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO | None = None,
              write_first: bool = True, max_steps: int | None = None) -> dict[str, Any]:
     """Step ``st`` to TimeMax writing snapshots; return the run summary dict.
 
     ``part`` is the number of the snapshot describing ``st`` (0 at t = 0); it is written when
-    ``write_first``.
+    ``write_first``. ``run.json`` says ``running`` while the loop runs and then ``finished``,
+    ``stopped`` (``max_steps``), ``interrupted``, ``diverged`` or ``failed``.
+
+    Raises
+    ------
+    DivergenceError
+        Non-finite values, a runaway density or MinFluidStop (snapshots up to then are kept).
+    RunInterrupted
+        SIGINT or SIGTERM: the current state was written as a last snapshot first.
+    RunFailed
+        Any other error (e.g. no space left for a snapshot); the last good snapshot is kept.
     """
     cfg = st.cfg
     data = outdir / "data"
@@ -262,130 +324,196 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
         log.extra_header = inflow.csv_header(len(st.zones.counts))
     step_start = st.step
     t_start = st.time
-
-    t0 = time.perf_counter()
-    stepper = make_stepper(st)
-    stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
-    compile_s = time.perf_counter() - t0
-    log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
-
-    if write_first:
-        snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
-        log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
-                        + _zone_columns(st))
-        log.flush()
-    next_out = (part + 1) * cfg.time_out
-    wall0 = time.perf_counter()
-    last_progress = wall0
-    last_dt = 0.0
-    status = "finished"
+    status = "running"
     message = ""
+    compile_s = 0.0
     particle_steps = 0
+    last_dt = 0.0
+    # the snapshot a restart would continue from, and the step it describes
+    last_good = snap_io.snapshot_path(data, part) if not write_first else None
+    last_step = st.step if not write_first else -1
     tty = progress is not None and progress.isatty()
-    try:
-        while st.time < cfg.time_max:
-            if max_steps is not None and st.step - step_start >= max_steps:
-                status = "stopped"
-                break
-            n_before = st.n
-            res = stepper.step(st)
-            particle_steps += n_before
-            st.time += res.dt
-            st.step += 1
-            last_dt = res.dt
-            if res.bad >= 0:
-                message = _divergence_message(st, res.bad)
-                status = "diverged"
-                raise DivergenceError(message)
-            if res.n_new_out:
-                _record_out(st, log)
-                # The fluid a run should hold: the initial fluid plus what the zones' balance
-                # brought in and took out (solver.inflow.balance), without exclusions.
-                n_expect = n_fluid
-                if st.zones is not None:
-                    from solver.inflow import ENTERED, LEFT
+    stop = _StopRequest()
+    wall0 = time.perf_counter()
 
-                    n_expect += int(st.zones.counts[:, ENTERED].sum()
-                                    - st.zones.counts[:, LEFT].sum())
-                if (cfg.min_fluid_stop > 0
-                        and n_expect - st.n_out < cfg.min_fluid_stop * n_expect):
-                    message = (f"fluid particles fell below MinFluidStop "
-                               f"({cfg.min_fluid_stop:g} of {n_expect}) at step {st.step}, "
-                               f"t = {st.time:.9g} s: {st.n_out} excluded (reasons in "
-                               f"data/PartOut.csv); usually helps: enlarge the simulation "
-                               f"domain if they left by position, switch density diffusion "
-                               f"on or reduce CFLNumber if by density (RhopOut)")
+    def write_part(k: int) -> None:
+        nonlocal last_good, last_step
+        path = snap_io.snapshot_path(data, k)
+        snap_io.write_snapshot(path, snapshot_of(st, k))
+        last_good, last_step = path, st.step
+
+    def kept() -> str:
+        return (f"the last good snapshot is {last_good.relative_to(outdir)}" if last_good
+                else "no snapshot was written")
+
+    _write_run_json(outdir, {**_summary_base(st, status), "time_start": t_start,
+                             "time_max": cfg.time_max, "first_part": part}, log)
+    with stop:
+        try:
+            t0 = time.perf_counter()
+            stepper = make_stepper(st)
+            stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
+            compile_s = time.perf_counter() - t0
+            log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
+            if write_first:
+                write_part(part)
+                log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
+                                + _zone_columns(st))
+                log.flush()
+            next_out = next_output_time(st.time, cfg.time_out)
+            wall0 = time.perf_counter()
+            last_progress = wall0
+            while st.time < cfg.time_max:
+                if stop.signum is not None:
+                    break
+                if max_steps is not None and st.step - step_start >= max_steps:
+                    status = "stopped"
+                    break
+                n_before = st.n
+                res = stepper.step(st)
+                particle_steps += n_before
+                st.time += res.dt
+                st.step += 1
+                last_dt = res.dt
+                if res.bad >= 0:
+                    message = _divergence_message(st, res.bad)
                     status = "diverged"
                     raise DivergenceError(message)
-            if st.time >= next_out or st.time >= cfg.time_max:
-                part += 1
-                next_out = (part + 1) * cfg.time_out
-                snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
-                wall = time.perf_counter() - wall0
-                log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out,
-                                 round(wall, 3)] + _zone_columns(st))
-                if st.zones is not None:
-                    for msg in st.zones.log:
-                        log.log(msg)
-                    st.zones.log.clear()
-                log.lines.append(f"Part_{part:04d}  t={st.time:.6f}  steps={st.step}  "
-                                 f"dt={last_dt:.3e}  np={st.n}  out={st.n_out}  "
-                                 f"wall={wall:.1f}s" + _zone_summary(st))
-                log.flush()
-            now = time.perf_counter()
-            if progress is not None and now - last_progress > (1.0 if tty else 10.0):
-                last_progress = now
-                el = now - wall0
-                rate = (st.step - step_start) / el if el > 0 else 0.0
-                done = (st.time - t_start) / max(cfg.time_max - t_start, 1e-300)
-                eta = el * (1.0 - done) / done if done > 0 else math.inf
-                line = (f"t={st.time:.4f}/{cfg.time_max:g} s  steps={st.step}  "
-                        f"{rate:.0f} steps/s  np={st.n}  out={st.n_out}  ETA {_fmt_s(eta)}")
-                print(("\r" + line) if tty else line, end="" if tty else "\n", file=progress,
-                      flush=True)
-    finally:
-        wall_s = time.perf_counter() - wall0
-        if tty:
-            print(file=progress, flush=True)
-        steps = st.step - step_start
-        summary = {
-            "case": cfg.name,
-            "status": status,
-            "message": message,
-            "particles": n_start,
-            "particles_end": st.n,
-            "particles_out": st.n_out,
-            "steps": steps,
-            "steps_total": st.step,
-            "time_start": t_start,
-            "time_simulated": st.time,
-            "wall_s": wall_s,
-            "compile_s": compile_s,
-            "particle_steps_per_s": particle_steps / wall_s if wall_s > 0 else 0.0,
-            "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
-            "dt_clamped_to_dtmin": st.dt_clamped,
-            "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
-            "threads": _threads(),
-            "threading": threads_policy(),
-            "features": cfg.features.as_dict(),
-            "last_part": part,
-        }
-        if st.zones is not None:
-            from solver import inflow
+                if res.n_new_out:
+                    _record_out(st, log)
+                    # The fluid a run should hold: the initial fluid plus what the zones'
+                    # balance brought in and took out (solver.inflow.balance), without exclusions.
+                    n_expect = n_fluid
+                    if st.zones is not None:
+                        from solver.inflow import ENTERED, LEFT
 
-            summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
-                                "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
-                                "array_resizes": st.zones.resizes}
-        summary["peak_rss_bytes_per_particle"] = summary["peak_rss_bytes"] / max(n_start, 1)
-        state_bytes = sum(a.nbytes for a in st.arrays.values())
-        state_bytes += sum(a.nbytes for a in st.work.values())
-        summary["state_bytes_per_particle"] = state_bytes / max(st.n_alloc, 1)
-        log.log(f"{status}: {steps} steps, t = {st.time:.6f} s, {summary['wall_s']:.2f} s wall, "
-                f"{summary['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s"
-                + (f"; {message}" if message else ""))
-        log.flush()
-        atomic_write_text(outdir / "run.json", json.dumps(summary, indent=2) + "\n")
+                        n_expect += int(st.zones.counts[:, ENTERED].sum()
+                                        - st.zones.counts[:, LEFT].sum())
+                    if (cfg.min_fluid_stop > 0
+                            and n_expect - st.n_out < cfg.min_fluid_stop * n_expect):
+                        message = (f"fluid particles fell below MinFluidStop "
+                                   f"({cfg.min_fluid_stop:g} of {n_expect}) at step {st.step}, "
+                                   f"t = {st.time:.9g} s: {st.n_out} excluded (reasons in "
+                                   f"data/PartOut.csv); usually helps: enlarge the simulation "
+                                   f"domain if they left by position, switch density diffusion "
+                                   f"on or reduce CFLNumber if by density (RhopOut)")
+                        status = "diverged"
+                        raise DivergenceError(message)
+                if st.time >= next_out or st.time >= cfg.time_max:
+                    part += 1
+                    next_out = next_output_time(st.time, cfg.time_out)
+                    write_part(part)
+                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                now = time.perf_counter()
+                if progress is not None and now - last_progress > (1.0 if tty else 10.0):
+                    last_progress = now
+                    _progress_line(st, progress, tty, now - wall0, step_start, t_start)
+            if stop.signum is not None:
+                if last_step != st.step:  # the state is between two steps: consistent
+                    part += 1
+                    write_part(part)
+                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                status = "interrupted"
+                message = (f"interrupted by {signal.Signals(stop.signum).name} at step "
+                           f"{st.step}, t = {st.time:.9g} s of {cfg.time_max:g} s; {kept()}; "
+                           + _continue_hint(outdir))
+            elif status == "running":
+                status = "finished"
+        except DivergenceError:
+            message = f"{message}; {kept()}"
+            raise
+        except KeyboardInterrupt:
+            # a second Ctrl-C (or no handler outside the main thread): no last snapshot
+            status = "interrupted"
+            message = (f"interrupted at step {st.step}, t = {st.time:.9g} s without a last "
+                       f"snapshot; {kept()}; " + _continue_hint(outdir))
+            raise RunInterrupted(message, int(signal.SIGINT)) from None
+        except Exception as exc:
+            status = "failed"
+            what = (f"cannot write {exc.filename}: {exc.strerror}"
+                    if isinstance(exc, OSError) and exc.filename and exc.strerror
+                    else f"{type(exc).__name__}: {exc}")
+            message = (f"failed at step {st.step}, t = {st.time:.9g} s: {what}; {kept()}"
+                       + (f"; {_continue_hint(outdir)}" if last_good else ""))
+            raise RunFailed(message) from exc
+        finally:
+            wall_s = time.perf_counter() - wall0
+            if tty:
+                print(file=progress, flush=True)
+            steps = st.step - step_start
+            summary = {
+                **_summary_base(st, status),
+                "message": message,
+                "particles": n_start,
+                "particles_end": st.n,
+                "particles_out": st.n_out,
+                "steps": steps,
+                "steps_total": st.step,
+                "time_start": t_start,
+                "time_simulated": st.time,
+                "time_max": cfg.time_max,
+                "wall_s": wall_s,
+                "compile_s": compile_s,
+                "particle_steps_per_s": particle_steps / wall_s if wall_s > 0 else 0.0,
+                "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
+                "dt_clamped_to_dtmin": st.dt_clamped,
+                "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+                "threads": _threads(),
+                "threading": threads_policy(),
+                "features": cfg.features.as_dict(),
+                "last_part": part,
+                "last_snapshot": str(last_good.relative_to(outdir)) if last_good else None,
+            }
+            if stop.signum is not None:
+                summary["signal"] = signal.Signals(stop.signum).name
+            if st.zones is not None:
+                from solver import inflow
+
+                summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
+                                    "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
+                                    "array_resizes": st.zones.resizes}
+            summary["peak_rss_bytes_per_particle"] = summary["peak_rss_bytes"] / max(n_start, 1)
+            state_bytes = sum(a.nbytes for a in st.arrays.values())
+            state_bytes += sum(a.nbytes for a in st.work.values())
+            summary["state_bytes_per_particle"] = state_bytes / max(st.n_alloc, 1)
+            log.log(f"{status}: {steps} steps, t = {st.time:.6f} s, {wall_s:.2f} s wall, "
+                    f"{summary['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s"
+                    + (f"; {message}" if message else ""))
+            try:
+                log.flush()
+            except OSError as exc:
+                if log.stream is not None:
+                    print(f"warning: cannot append to the run logs: {exc.strerror or exc}",
+                          file=log.stream, flush=True)
+            _write_run_json(outdir, summary, log)
+    if status == "interrupted":
+        raise RunInterrupted(message, int(stop.signum or signal.SIGINT))
     return summary
+
+
+def _log_part(st: State, log: RunLog, part: int, last_dt: float, wall: float) -> None:
+    """The Run.csv row and Run.out line of snapshot ``part`` (appended to disk at once)."""
+    log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out, round(wall, 3)]
+                    + _zone_columns(st))
+    if st.zones is not None:
+        for msg in st.zones.log:
+            log.log(msg)
+        st.zones.log.clear()
+    log.lines.append(f"Part_{part:04d}  t={st.time:.6f}  steps={st.step}  "
+                     f"dt={last_dt:.3e}  np={st.n}  out={st.n_out}  "
+                     f"wall={wall:.1f}s" + _zone_summary(st))
+    log.flush()
+
+
+def _progress_line(st: State, progress: TextIO, tty: bool, el: float, step_start: int,
+                   t_start: float) -> None:
+    cfg = st.cfg
+    rate = (st.step - step_start) / el if el > 0 else 0.0
+    done = (st.time - t_start) / max(cfg.time_max - t_start, 1e-300)
+    eta = el * (1.0 - done) / done if done > 0 else math.inf
+    line = (f"t={st.time:.4f}/{cfg.time_max:g} s  steps={st.step}  "
+            f"{rate:.0f} steps/s  np={st.n}  out={st.n_out}  ETA {_fmt_s(eta)}")
+    print(("\r" + line) if tty else line, end="" if tty else "\n", file=progress, flush=True)
 
 
 def _threads() -> int:
@@ -411,17 +539,25 @@ def find_case(outdir: Path) -> tuple[Path, Path]:
 def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
              restart: str | int | None = None, threads: int | None = None,
              progress: TextIO | None = sys.stderr, stream: TextIO | None = sys.stdout,
-             max_steps: int | None = None) -> dict[str, Any]:
-    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``."""
+             max_steps: int | None = None, overwrite: bool = False) -> dict[str, Any]:
+    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``.
+
+    A folder that holds an earlier run (snapshots or run logs) is refused
+    (:class:`RunExistsError`) unless ``restart`` continues it or ``overwrite`` deletes it.
+    ``restart="last"`` continues from the last snapshot that reads, naming the ones that do
+    not; the snapshots after the restart point are moved to ``data/superseded-<time>/``.
+    """
     import numba
 
     from solver.config import ConfigError, config_from_case
     from xmlcase.case import load_case
-    from xmlcase.particleset import read_particleset
+    from xmlcase.particleset import ParticleSetError, read_particleset
 
     outdir = Path(outdir)
     if threads:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    if restart is not None and overwrite:
+        raise RunExistsError("--restart and --overwrite exclude each other")
     xml, pset_path = find_case(outdir)
     case = load_case(xml)
     pset = read_particleset(pset_path)
@@ -438,58 +574,45 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"{pset_path}: a phase array needs a two-phase case (<phases> with an "
                           "air phase) and a two-phase case needs the phase array; run gencase "
                           "again")
+    check_not_running(outdir)
     log = RunLog(outdir, stream=stream)
     data = outdir / "data"
     if restart is None:
-        for old in snap_io.list_snapshots(data):
-            old.unlink()
-        partout = data / "PartOut.csv"
-        if partout.exists():
-            partout.unlink()
+        found = earlier_run(outdir)
+        if found and not overwrite:
+            raise RunExistsError(
+                f"{outdir}: holds an earlier run ({', '.join(found[:3])}"
+                f"{', ...' if len(found) > 3 else ''}); continue it with --restart last or "
+                "delete it with --overwrite")
         st = make_state(cfg, pset.pos, pset.vel, pset.rho, pset.mass, pset.ptype, pset.mk,
                         pset.idp, phase=pset.phase)
         if cfg.features.inflow is not None:
             from solver import inflow
 
-            inflow.attach(st, pset.zone)
+            try:
+                inflow.attach(st, pset.zone)
+            except ValueError as exc:
+                raise ParticleSetError(f"{pset_path}: {exc}; run gencase again") from None
+        if overwrite:
+            remove_earlier_run(outdir, log)
         part = 0
         write_first = True
         log.log(f"sphrun: case {cfg.name}, {st.n} particles, features {cfg.features.as_dict()}")
     else:
-        files = snap_io.list_snapshots(data)
-        if not files:
-            raise snap_io.SnapshotError(f"{data}: no snapshots to restart from")
-        if str(restart) == "last":
-            path = files[-1]
-        else:
-            path = snap_io.snapshot_path(data, int(restart))
-        snap = snap_io.read_snapshot(path, restart=True)
-        part = int(snap.meta.get("part", 0))
-        st = state_from_snapshot(cfg, snap)
+        part, snap = pick_restart(data, restart, log)
+        path = snap_io.snapshot_path(data, part)
+        try:
+            st = state_from_snapshot(cfg, snap)
+        except (ValueError, IndexError) as exc:  # arrays of another case (solver.inflow.attach)
+            if isinstance(exc, snap_io.SnapshotError):
+                raise snap_io.SnapshotError(f"{path}: {exc}") from None
+            raise snap_io.SnapshotError(f"{path}: does not fit the case {xml.name} ({exc})"
+                                        ) from None
+        trim_logs(outdir, part, snap.time)
+        set_aside_later(data, part, log)
         write_first = False
-        _load_previous_logs(log, part)
-        log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s)")
+        log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s, "
+                f"TimeOut {cfg.time_out:g} s: next output at "
+                f"t = {next_output_time(st.time, cfg.time_out):.6g} s)")
     return simulate(st, outdir, part, log, progress=progress, write_first=write_first,
                     max_steps=max_steps)
-
-
-def _load_previous_logs(log: RunLog, part: int) -> None:
-    """Keep Run.csv rows up to ``part`` and PartOut rows up to that time (for a restart)."""
-    run_csv = log.outdir / "Run.csv"
-    t_part = None
-    if run_csv.is_file():
-        with open(run_csv, newline="") as fh:
-            rows = list(csv.reader(fh))[1:]
-        for row in rows:
-            if int(row[0]) <= part:
-                log.rows.append(row)
-                if int(row[0]) == part:
-                    t_part = float(row[1])
-    partout = log.outdir / "data" / "PartOut.csv"
-    if partout.is_file():
-        with open(partout, newline="") as fh:
-            rows = list(csv.reader(fh))[1:]
-        log.partout.extend(r for r in rows if t_part is None or float(r[0]) <= t_part)
-    run_out = log.outdir / "Run.out"
-    if run_out.is_file():
-        log.lines.extend(run_out.read_text().splitlines())

@@ -1,0 +1,74 @@
+"""Is a process that left a lock or a ``running`` status behind still there?
+
+Locks and run records name a host and a process id; on the same host a pid that no longer
+exists means the writer died (killed, out of memory, a batch system's wall-time limit) and its
+lock can be taken over. Pids are reused, so where ``/proc`` is available the record also holds
+the process's start time (field 22 of ``/proc/PID/stat``, in clock ticks since boot): a live pid
+with another start time is another process.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def pid_alive(pid: int) -> bool:
+    """True if process ``pid`` exists on this host (also when it belongs to another user)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OverflowError:
+        return False
+    return True
+
+
+def start_ticks(pid: int) -> int | None:
+    """Start time of ``pid`` in clock ticks since boot (Linux ``/proc``), None if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as fh:
+            stat = fh.read()
+    except OSError:
+        return None
+    # the command name (field 2) is in parentheses and may hold spaces: split after it
+    fields = stat[stat.rfind(")") + 2:].split()
+    try:
+        return int(fields[19])
+    except (IndexError, ValueError):
+        return None
+
+
+def start_epoch(pid: int) -> float | None:
+    """Start time of ``pid`` in seconds since the epoch (Linux ``/proc``), None if unknown."""
+    ticks = start_ticks(pid)
+    if ticks is None:
+        return None
+    try:
+        with open("/proc/stat", encoding="ascii", errors="replace") as fh:
+            btime = next(int(ln.split()[1]) for ln in fh if ln.startswith("btime "))
+        return btime + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, StopIteration, ValueError, IndexError):
+        return None
+
+
+def same_process_alive(pid: int, ticks: int | None, written_at: float | None = None) -> bool:
+    """True if ``pid`` runs and is, as far as can be told, the process that left the record.
+
+    ``ticks`` is the start time recorded with the pid (compared exactly); a record without
+    one (an older format) written at ``written_at`` (epoch seconds, e.g. the file's mtime)
+    cannot be from a process that started later.
+    """
+    if not pid_alive(pid):
+        return False
+    if ticks is not None:
+        now = start_ticks(pid)
+        return now is None or now == ticks
+    if written_at is not None:
+        started = start_epoch(pid)
+        # 2 s: btime is rounded to a second and ticks are coarse
+        return started is None or started <= written_at + 2.0
+    return True
