@@ -1,6 +1,5 @@
 """The physics source compiled for the CPU: every term of ``solver.terms`` and
-``solver.kernels`` as an inlined ``numba.njit`` function, plus the loop primitives the CPU pair
-loops need.
+``solver.kernels`` as an inlined ``numba.njit`` function.
 
 Each compiled term's ``py_func`` *is* the function of ``solver.terms`` / ``solver.kernels``
 (tested), so the CPU and GPU backends cannot drift apart. These are module-level jitted
@@ -10,9 +9,7 @@ argument, which would defeat Numba's disk cache: ``model-codebases.md`` section 
 
 from __future__ import annotations
 
-from llvmlite import ir
 from numba import njit
-from numba.extending import intrinsic
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
 from solver import kernels as _k
@@ -43,35 +40,3 @@ dbc_density = _inline(_t.dbc_density)
 #: name -> (compiled, source) of every term, for the one-physics-source test
 COMPILED = {name: (obj, getattr(_t, name, None) or getattr(_k, name))
             for name, obj in list(globals().items()) if hasattr(obj, "py_func")}
-
-
-@intrinsic
-def float_bits(typingctx, x):
-    """The IEEE-754 bits of a float as a signed integer of the same width (a bitcast).
-
-    For non-negative floats the integer order is the float order, so a max-reduction over
-    ``float_bits`` values is an integer max, which LLVM vectorises inside the pair loops
-    (Numba lowers a float ``max`` to a compare and select without fast-math flags, which
-    LLVM's loop vectoriser does not take as a reduction).
-    """
-    from numba import types
-
-    ity = types.int64 if x.bitwidth == 64 else types.int32
-    sig = ity(x)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(x.bitwidth))
-
-    return sig, codegen
-
-
-@intrinsic
-def bits_float(typingctx, b, like):
-    """Inverse of :func:`float_bits`: the float (of ``like``'s type) with bits ``b``."""
-    sig = like(b, like)
-
-    def codegen(context, builder, signature, args):
-        fty = ir.DoubleType() if like.bitwidth == 64 else ir.FloatType()
-        return builder.bitcast(args[0], fty)
-
-    return sig, codegen

@@ -22,13 +22,16 @@ and ``grad_i W_ij = F_ij r_ij``:
   skips only the boundary pairs;
 * ``viscdt_i = max_j (v_ij . r_ij)/(r^2 + eta^2)`` for the time step.
 
-Speed: the inner loop over each contiguous range of sorted neighbours has no branch: pairs
-outside the support get a zero gradient factor, so they add nothing, and the choices per pair
-(fluid or boundary neighbour, approaching or not) are selects. With ``fastmath`` reassociation
-LLVM vectorises it (AVX2/AVX-512). Fourtakas' hydrostatic density difference is a short series
-instead of a ``pow`` per pair. In precision 32 the pair arithmetic is float32, with the pair
-distance formed in float64 from the float64 positions first (so it is as exact as
-DualSPHysics' cell-relative float positions).
+Speed (measured on the 21k-particle 2-D dam break, CPU time of one force evaluation on one
+thread, loaded machine: 39 ms before this layout, 15-21 ms with it): the neighbour data are
+copied once per evaluation into contiguous rows (:class:`solver.stepper.PairWork`), a pair
+outside the support leaves the loop at once, and the choices per pair inside it (fluid or
+boundary neighbour, approaching or not) are selects. Fourtakas' hydrostatic density
+difference is a short series instead of a ``pow`` per pair. A branch-free loop that computes
+every candidate and masks the outside ones, which LLVM vectorises, measured 2x slower (36-41
+ms): the candidate ranges are short (about 10 in 2-D) and half of them lie outside. In
+precision 32 the pair arithmetic is float32, with the pair distance formed in float64 from
+the float64 positions first (so it is as exact as DualSPHysics' cell-relative positions).
 """
 
 from __future__ import annotations
@@ -42,13 +45,11 @@ import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @nj
 from solver.cpu_terms import (
     artificial_viscosity,
     binomial_coefficients,
-    bits_float,
     continuity_term,
     cubic_f,
     cubic_w,
     ddt_fourtakas,
     ddt_molteni,
-    float_bits,
     hydrostatic_density_difference,
     laminar_viscosity,
     pressure_term,
@@ -218,9 +219,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
             ay = zero
             az = zero
             ar = zero
-            # max of the non-negative (v_ij . r_ij)/(r^2 + eta^2) as an integer max of its bits
-            # (LLVM vectorises integer max-reductions, not float ones: solver.cpu_terms)
-            vdt_bits = float_bits(zero)
+            vdt = zero
             ddt = zero
             n_bound = 0  # boundary neighbours (DensityDT 1, 2: no diffusion next to walls)
             x0 = max(cx - NC, 0)
@@ -239,20 +238,19 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                             b_r2 = b_drx * b_drx + b_dry * b_dry + b_drz * b_drz
                             b_ptj = ptype[j]
                             b_fluid_j = (b_ptj == FLUID) | (INFLOW & (b_ptj == BUFFER))
-                            b_inside = (b_r2 < support2) & (b_r2 > tiny) & b_fluid_j
+                            if not ((b_r2 < support2) & (b_r2 > tiny) & b_fluid_j):
+                                continue
                             b_q = np.sqrt(b_r2) * inv_h
                             if KERNEL == WENDLAND:
                                 b_fac = wendland_f_inside(one - half * b_q, bk)
                             else:
                                 b_fac = FT(cubic_f(b_q, bk))
-                            b_fac = b_fac if b_inside else zero
                             b_dvx = vxi - qvx[j]
                             b_dvz = vzi - qvz[j]
                             b_dvy = vyi - qvy[j] if DIM == 3 else zero
                             b_dot = b_drx * b_dvx + b_dry * b_dvy + b_drz * b_dvz
                             b_dot_ir2 = b_dot / (b_r2 + eta2)
-                            vdt_bits = max(vdt_bits, float_bits(
-                                b_dot_ir2 if (b_inside & (b_dot_ir2 > zero)) else zero))
+                            vdt = max(vdt, b_dot_ir2)
                             ar += continuity_term(qm[j], b_dot * b_fac, rhoi, qrho[j])
                         continue
                     for j in range(jbeg, jend):
@@ -267,18 +265,20 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                         fluid_j = (ptj == FLUID) | (INFLOW & (ptj == BUFFER))
                         bound_j = (ptj != FLUID) & (NO_INFLOW | (ptj != BUFFER))
                         inside = (r2 < support2) & (r2 > tiny)
+                        if not inside:
+                            continue
                         if TWO_PHASE and INFLOW:
                             # Water does not see an air zone's buffer: that buffer stands for
                             # the open atmosphere, which gives way to water (kinematic buffer
                             # particles would stop and compress it like a wall); water
                             # reaching the zone leaves through it (solver.inflow).
-                            inside = inside & ((ki != 0) | (ptj != BUFFER) | (phase[j] == 0))
+                            if ki == 0 and ptj == BUFFER and phase[j] != 0:
+                                continue
                         q = np.sqrt(r2) * inv_h
                         if KERNEL == WENDLAND:
                             fac = wendland_f_inside(one - half * q, bk)
                         else:
                             fac = FT(cubic_f(q, bk))
-                        fac = fac if inside else zero
                         frx = fac * drx
                         fry = fac * dry
                         frz = fac * drz
@@ -288,8 +288,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                         dot = drx * dvx + dry * dvy + drz * dvz
                         ir2 = one / (r2 + eta2)
                         dot_ir2 = dot * ir2
-                        vdt_bits = max(vdt_bits, float_bits(
-                            dot_ir2 if (inside & (dot_ir2 > zero)) else zero))
+                        vdt = max(vdt, dot_ir2)
                         mj = qm[j]
                         rhoj = qrho[j]
                         pj = qp[j]
@@ -330,11 +329,11 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                                 d = ddt_fourtakas(mj, rhoi, rhoj, drh, dot_rf_ir2)
                             ddt += d if same else zero
                             if DDT == MOLTENI or DDT == FOURTAKAS:
-                                n_bound += inside & bound_j
+                                n_bound += bound_j
             if DDT != 0 and fluid_i and n_bound == 0:
                 ar += FT(cst[C_DDTKH] * c0_i) * ddt
             arho[i] = ar
-            viscdt[i] = bits_float(vdt_bits, zero)
+            viscdt[i] = vdt
             ace[i, 0] = ax
             ace[i, DIM - 1] = az
             if DIM == 3:
