@@ -10,11 +10,14 @@ zones never imports ``solver.inflow``; a single-phase case compiles nothing of
 Import order of ``solver/`` (each layer imports only layers above it; tested with ``ast``)::
 
     layout, jitcache, terms                     slots and codes, cache key, physics source
-    features -> kernels                         feature set, smoothing kernels (source)
-    cpu_terms                                   the sources compiled for the CPU
+    features, exclusion -> kernels              feature set, exclusion rules (source),
+                                                smoothing kernels (source)
+    cpu_terms, cuda_terms                       the sources compiled for the CPU / the GPU
     neighbours, integrators, interact,          CPU kernels
       multiphase, inflow
+    cuda_kernels                                GPU kernels
     stepper                                     one step composed from kernels
+    cuda_stepper                                one step on the GPU (device-resident state)
     assemble                                    Features -> kernels, arrays, stepper
     config, state                               run configuration, particle state
     snapshot, diagnostics, run, cli             files, run loop, command line
@@ -100,9 +103,21 @@ def kernels_for(features: Features) -> StageKernels:
     )
 
 
-def make_stepper(st):
-    """The stepper for ``st.cfg.features``: integrator, forces and zones composed."""
+def make_stepper(st, device: str = "cpu"):
+    """The stepper for ``st.cfg.features``: integrator, forces and zones composed.
+
+    ``device="gpu"`` gives the CUDA backend (``solver.cuda_stepper``), with the same
+    ``step(st)`` interface; it refuses the features it does not have (never falls back to
+    the CPU).
+    """
     f = st.cfg.features
+    if device == "gpu":
+        # Imported only here: a CPU run never imports numba.cuda.
+        from solver.cuda_stepper import CudaStepper
+
+        return CudaStepper(st)
+    if device != "cpu":
+        raise ValueError(f"device must be 'cpu' or 'gpu', got {device!r}")
     interact = kernels_for(f).interact
     pair_work = PairWork(f.dim, float_dtype(f))
     forces = None

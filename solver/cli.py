@@ -49,6 +49,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="continue from snapshot PART (number) or the last one")
     p.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    dev = p.add_mutually_exclusive_group()
+    dev.add_argument("--gpu", dest="device", action="store_const", const="gpu",
+                     help="run on the CUDA GPU (pip install \".[gpu]\"); features not on the "
+                     "GPU yet are refused")
+    dev.add_argument("--cpu", dest="device", action="store_const", const="cpu",
+                     help="run on the CPU (the default)")
+    p.set_defaults(device="cpu")
     return p
 
 
@@ -56,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
     args = build_parser().parse_args(argv)
     from solver.config import ConfigError
+    from solver.features import FeatureError
     from solver.run import DivergenceError, run_case
     from solver.snapshot import SnapshotError
 
@@ -72,11 +80,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         run_case(args.outdir, overrides=overrides, restart=args.restart, threads=args.threads,
-                 progress=None if args.quiet else sys.stderr, max_steps=args.max_steps)
+                 progress=None if args.quiet else sys.stderr, max_steps=args.max_steps,
+                 device=args.device)
     except DivergenceError as exc:
         print(f"sphrun: {exc}; the last good snapshot is kept", file=sys.stderr)
         return 3
-    except (ConfigError, SnapshotError, CaseError, ParticleSetError, FileNotFoundError) as exc:
+    except (ConfigError, FeatureError, SnapshotError, CaseError, ParticleSetError,
+            FileNotFoundError) as exc:
         print(f"sphrun: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

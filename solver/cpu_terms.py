@@ -15,6 +15,7 @@ from numba import njit
 from numba.extending import intrinsic
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+from solver import exclusion as _x
 from solver import kernels as _k
 from solver import terms as _t
 
@@ -39,9 +40,11 @@ binomial_coefficients = _inline(_t.binomial_coefficients)
 tait_pressure = _inline(_t.tait_pressure)
 two_phase_pressure = _inline(_t.two_phase_pressure)
 dbc_density = _inline(_t.dbc_density)
+flag_fluid = _inline(_x.flag_fluid)
+flag_boundary = _inline(_x.flag_boundary)
 
 #: name -> (compiled, source) of every term, for the one-physics-source test
-COMPILED = {name: (obj, getattr(_t, name, None) or getattr(_k, name))
+COMPILED = {name: (obj, getattr(_t, name, None) or getattr(_x, name, None) or getattr(_k, name))
             for name, obj in list(globals().items()) if hasattr(obj, "py_func")}
 
 

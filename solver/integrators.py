@@ -32,20 +32,13 @@ import math
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
-from solver.cpu_terms import dbc_density, tait_pressure
+from solver.cpu_terms import dbc_density, flag_boundary, flag_fluid, tait_pressure
 from solver.layout import (
     C_B,
-    C_DOMAIN_MAX,
-    C_DOMAIN_MIN,
     C_GAMMA,
     C_GRAV,
     C_RHO0,
-    C_RHOPOUT_MAX,
-    C_RHOPOUT_MIN,
     DIVERGED_BOUNDARY,
-    DIVERGED_NONFINITE,
-    OUT_DENSITY,
-    OUT_POSITION,
 )
 
 
@@ -86,35 +79,6 @@ def dt_variable(n, vel, ace, viscdt, ptype, h, c0, cfl, dtmin):
     return dt, False
 
 
-@njit(inline="always", cache=True)
-def _flag_fluid(i, pos, rho_new, cst, outflag):
-    """Exclusion flag of fluid particle i after its update (0: stays)."""
-    dim = pos.shape[1]
-    finite = math.isfinite(rho_new)
-    for d in range(dim):
-        finite = finite and math.isfinite(pos[i, d])
-    if not finite:
-        outflag[i] = DIVERGED_NONFINITE
-        return
-    for d in range(dim):
-        k = d if (d == 0 or dim == 3) else 2
-        if pos[i, d] < cst[C_DOMAIN_MIN + k] or pos[i, d] > cst[C_DOMAIN_MAX + k]:
-            outflag[i] = OUT_POSITION
-            return
-    if rho_new < cst[C_RHOPOUT_MIN] or rho_new > cst[C_RHOPOUT_MAX]:
-        outflag[i] = OUT_DENSITY
-
-
-@njit(inline="always", cache=True)
-def _bound_density(i, rho_new, rho0, rmax, outflag):
-    """Clamp a boundary density at rho0; flag non-finite or runaway values."""
-    if not math.isfinite(rho_new):
-        outflag[i] = DIVERGED_NONFINITE
-    elif rho_new > rmax:
-        outflag[i] = DIVERGED_BOUNDARY
-    return dbc_density(rho_new, rho0)
-
-
 @njit(parallel=True, cache=True)
 def verlet_update(n, euler, dt, pos, vel, rho, vel_m1, rho_m1, ace, arho, ptype, cst, outflag):
     """One Verlet step (``euler=True``: the decoupling Euler step) of particles ``0..n-1``."""
@@ -122,7 +86,6 @@ def verlet_update(n, euler, dt, pos, vel, rho, vel_m1, rho_m1, ace, arho, ptype,
     dt2 = dt if euler else 2.0 * dt
     dt205 = 0.5 * dt * dt
     rho0 = cst[C_RHO0]
-    rmax = cst[C_RHOPOUT_MAX]
     for i in prange(n):
         if ptype[i] == 1:
             for d in range(dim):
@@ -137,12 +100,13 @@ def verlet_update(n, euler, dt, pos, vel, rho, vel_m1, rho_m1, ace, arho, ptype,
             rnew = (r if euler else rho_m1[i]) + dt2 * arho[i]
             rho_m1[i] = r
             rho[i] = rnew
-            _flag_fluid(i, pos, rnew, cst, outflag)
+            flag_fluid(i, pos, rnew, cst, outflag)
         else:
             r = rho[i]
             rnew = (r if euler else rho_m1[i]) + dt2 * arho[i]
             rho_m1[i] = r
-            rho[i] = _bound_density(i, rnew, rho0, rmax, outflag)
+            flag_boundary(i, rnew, cst, outflag)
+            rho[i] = dbc_density(rnew, rho0)
 
 
 @njit(parallel=True, cache=True)
@@ -152,7 +116,6 @@ def symplectic_pre(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, p
     dim = pos.shape[1]
     hdt = 0.5 * dt
     rho0 = cst[C_RHO0]
-    rmax = cst[C_RHOPOUT_MAX]
     for i in prange(n):
         r = rho[i]
         rho_pre[i] = r
@@ -170,7 +133,8 @@ def symplectic_pre(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, p
             for d in range(dim):
                 pos_pre[i, d] = pos[i, d]
                 vel_pre[i, d] = vel[i, d]
-            rho[i] = _bound_density(i, rnew, rho0, rmax, outflag)
+            flag_boundary(i, rnew, cst, outflag)
+            rho[i] = dbc_density(rnew, rho0)
 
 
 @njit(parallel=True, cache=True)
@@ -180,7 +144,6 @@ def symplectic_corr(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, 
     dim = pos.shape[1]
     hdt = 0.5 * dt
     rho0 = cst[C_RHO0]
-    rmax = cst[C_RHOPOUT_MAX]
     for i in prange(n):
         eps = -(arho[i] / rho[i]) * dt
         rnew = rho_pre[i] * (2.0 - eps) / (2.0 + eps)
@@ -192,9 +155,10 @@ def symplectic_corr(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, 
                 vel[i, d] = v1
                 pos[i, d] = pos_pre[i, d] + hdt * (v0 + v1)
             rho[i] = rnew
-            _flag_fluid(i, pos, rnew, cst, outflag)
+            flag_fluid(i, pos, rnew, cst, outflag)
         else:
-            rho[i] = _bound_density(i, rnew, rho0, rmax, outflag)
+            flag_boundary(i, rnew, cst, outflag)
+            rho[i] = dbc_density(rnew, rho0)
 
 
 @njit(cache=True)

@@ -243,11 +243,12 @@ def _fmt_s(s: float) -> str:
 
 
 def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO | None = None,
-             write_first: bool = True, max_steps: int | None = None) -> dict[str, Any]:
+             write_first: bool = True, max_steps: int | None = None,
+             device: str = "cpu") -> dict[str, Any]:
     """Step ``st`` to TimeMax writing snapshots; return the run summary dict.
 
     ``part`` is the number of the snapshot describing ``st`` (0 at t = 0); it is written when
-    ``write_first``.
+    ``write_first``. ``device`` is ``"cpu"`` or ``"gpu"`` (``solver.assemble.make_stepper``).
     """
     cfg = st.cfg
     data = outdir / "data"
@@ -263,10 +264,11 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     t_start = st.time
 
     t0 = time.perf_counter()
-    stepper = make_stepper(st)
+    stepper = make_stepper(st, device=device)
     stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
     compile_s = time.perf_counter() - t0
-    log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
+    log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load) on "
+            f"{stepper.device_name}")
 
     if write_first:
         snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
@@ -319,6 +321,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             if st.time >= next_out or st.time >= cfg.time_max:
                 part += 1
                 next_out = (part + 1) * cfg.time_out
+                stepper.sync_host(st)  # a GPU run copies its particles back for the snapshot
                 snap_io.write_snapshot(snap_io.snapshot_path(data, part), snapshot_of(st, part))
                 wall = time.perf_counter() - wall0
                 log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out,
@@ -367,7 +370,10 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             "threads": _threads(),
             "features": cfg.features.as_dict(),
             "last_part": part,
+            "device": stepper.device_name,
         }
+        if stepper.device_name != "cpu":
+            summary["device_bytes_per_particle"] = stepper.device_bytes() / max(st.n_alloc, 1)
         if st.zones is not None:
             from solver import inflow
 
@@ -409,8 +415,13 @@ def find_case(outdir: Path) -> tuple[Path, Path]:
 def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
              restart: str | int | None = None, threads: int | None = None,
              progress: TextIO | None = sys.stderr, stream: TextIO | None = sys.stdout,
-             max_steps: int | None = None) -> dict[str, Any]:
-    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``."""
+             max_steps: int | None = None, device: str = "cpu") -> dict[str, Any]:
+    """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``.
+
+    ``device="gpu"`` runs it on the CUDA backend (``solver.cuda_stepper``), which refuses,
+    before anything is written, a case with features not on the GPU yet or a machine
+    without a GPU.
+    """
     import numba
 
     from solver.config import ConfigError, config_from_case
@@ -434,6 +445,11 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"{pset_path}: a phase array needs a two-phase case (<phases> with an "
                           "air phase) and a two-phase case needs the phase array; run gencase "
                           "again")
+    if device == "gpu":
+        from solver.cuda_stepper import check_features, device_name
+
+        check_features(cfg.features)
+        device_name()  # no GPU: refused here, never run on the CPU instead
     log = RunLog(outdir, stream=stream)
     data = outdir / "data"
     if restart is None:
@@ -466,7 +482,7 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         _load_previous_logs(log, part)
         log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s)")
     return simulate(st, outdir, part, log, progress=progress, write_first=write_first,
-                    max_steps=max_steps)
+                    max_steps=max_steps, device=device)
 
 
 def _load_previous_logs(log: RunLog, part: int) -> None:

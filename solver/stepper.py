@@ -82,6 +82,13 @@ class StepResult:
 class Stepper:
     """Shared parts: cell sort, EOS + interaction, time step."""
 
+    #: ``run.json``'s device (``solver.cuda_stepper.CudaStepper`` names its GPU)
+    device_name = "cpu"
+
+    def sync_host(self, st: State) -> None:
+        """Nothing to copy: the CPU steps ``st.arrays`` themselves (a GPU stepper copies its
+        device arrays back here before a snapshot)."""
+
     def __init__(self, st: State, interact, pair_work: PairWork, forces=None,
                  zones=NO_ZONES) -> None:
         self.interact = interact

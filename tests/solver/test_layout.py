@@ -12,13 +12,15 @@ SOLVER = Path(__file__).resolve().parents[2] / "solver"
 #: only modules of an earlier (smaller) layer, or of its own layer when listed in SAME_LAYER.
 LAYERS = {
     "layout": 0, "jitcache": 0, "terms": 0,
-    "features": 1, "kernels": 2,
-    "cpu_terms": 3,
+    "features": 1, "exclusion": 1, "kernels": 2,
+    "cpu_terms": 3, "cuda_terms": 3,
     "neighbours": 4, "integrators": 4, "interact": 4, "multiphase": 4, "inflow": 4,
+    "cuda_kernels": 5,
     "stepper": 5,
-    "assemble": 6,
-    "config": 7, "state": 8,
-    "snapshot": 9, "diagnostics": 10, "run": 11, "cli": 12,
+    "cuda_stepper": 6,
+    "assemble": 7,
+    "config": 8, "state": 9,
+    "snapshot": 10, "diagnostics": 11, "run": 12, "cli": 13,
 }
 #: Imports inside functions that are deliberate (lazy, so a case without the feature never
 #: loads it): module -> modules it may import lazily from a later layer.
@@ -90,23 +92,27 @@ def test_no_import_cycle_at_module_level():
 
 
 def test_physics_source_has_no_backend():
-    """terms.py and kernels.py are plain Python (compiled by each backend, never by themselves)."""
-    for name in ("terms", "kernels"):
+    """terms.py, kernels.py and exclusion.py are plain Python (compiled by each backend, never
+    by themselves)."""
+    for name in ("terms", "kernels", "exclusion"):
         imports = [n for n in ast.walk(ast.parse((SOLVER / f"{name}.py").read_text()))
                    if isinstance(n, ast.Import | ast.ImportFrom)]
         mods = {getattr(n, "module", None) or n.names[0].name for n in imports}
         assert not {m for m in mods if m and m.split(".")[0] in {"numba", "llvmlite"}}
 
 
-def test_cpu_terms_compile_the_physics_source_itself():
-    """Each CPU term's py_func is the very function object of solver.terms / solver.kernels."""
-    from solver import cpu_terms, kernels, terms
+@pytest.mark.parametrize("backend", ["cpu_terms", "cuda_terms"])
+def test_backends_compile_the_physics_source_itself(backend):
+    """Each CPU term's (``njit``) and GPU term's (``cuda.jit(device=True)``) py_func is the
+    very function object of solver.terms / solver.kernels / solver.exclusion."""
+    from solver import exclusion, kernels, terms
 
-    sources = {n: f for mod in (terms, kernels) for n, f in vars(mod).items()
+    compiled_terms = importlib.import_module(f"solver.{backend}")
+    sources = {n: f for mod in (terms, kernels, exclusion) for n, f in vars(mod).items()
                if callable(f) and getattr(f, "__module__", "") == mod.__name__
                and not n.startswith("_") and n != "kernel_constants"}
-    assert set(cpu_terms.COMPILED) == set(sources)
-    for name, (compiled, source) in cpu_terms.COMPILED.items():
+    assert set(compiled_terms.COMPILED) == set(sources)
+    for name, (compiled, source) in compiled_terms.COMPILED.items():
         assert compiled.py_func is source is sources[name]
 
 
@@ -146,6 +152,8 @@ def test_cached_kernels_are_keyed_on_every_solver_file(path):
     jitted = [f for f in vars(mod).values() if hasattr(f, "enable_caching")
               and getattr(f, "__module__", "") == mod.__name__ and f._cache is not None
               and hasattr(f._cache, "_impl")]
+    if path.stem == "cuda_kernels" and mod.SIMULATED:
+        return  # under Numba's CUDA simulator kernels are Python functions: nothing cached
     if path.stem == "interact":
         from solver.assemble import kernels_for
         from solver.features import Features

@@ -1,0 +1,49 @@
+"""Exclusion rules of a particle after its update, written once for every backend.
+
+Plain Python functions (like ``solver.terms``): ``solver.cpu_terms`` compiles them for the CPU
+integrators and ``solver.cuda_terms`` for the GPU ones. DualSPHysics excludes a fluid particle
+that leaves the domain or whose density leaves RhopOut (``JSphCpu::ComputeVerlet``'s
+``UpdatePos`` and ``RhopOutMin/Max``); a non-finite value, or a boundary density above
+RhopOutMax, means the run diverged. Codes in ``solver.layout``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from solver.layout import (
+    C_DOMAIN_MAX,
+    C_DOMAIN_MIN,
+    C_RHOPOUT_MAX,
+    C_RHOPOUT_MIN,
+    DIVERGED_BOUNDARY,
+    DIVERGED_NONFINITE,
+    OUT_DENSITY,
+    OUT_POSITION,
+)
+
+
+def flag_fluid(i, pos, rho_new, cst, outflag):
+    """Set the exclusion flag of fluid particle i after its update (0: it stays)."""
+    dim = pos.shape[1]
+    finite = math.isfinite(rho_new)
+    for d in range(dim):
+        finite = finite and math.isfinite(pos[i, d])
+    if not finite:
+        outflag[i] = DIVERGED_NONFINITE
+        return
+    for d in range(dim):
+        k = d if (d == 0 or dim == 3) else 2
+        if pos[i, d] < cst[C_DOMAIN_MIN + k] or pos[i, d] > cst[C_DOMAIN_MAX + k]:
+            outflag[i] = OUT_POSITION
+            return
+    if rho_new < cst[C_RHOPOUT_MIN] or rho_new > cst[C_RHOPOUT_MAX]:
+        outflag[i] = OUT_DENSITY
+
+
+def flag_boundary(i, rho_new, cst, outflag):
+    """Flag a boundary particle's non-finite or runaway (above RhopOutMax) density."""
+    if not math.isfinite(rho_new):
+        outflag[i] = DIVERGED_NONFINITE
+    elif rho_new > cst[C_RHOPOUT_MAX]:
+        outflag[i] = DIVERGED_BOUNDARY
