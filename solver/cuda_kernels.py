@@ -204,18 +204,19 @@ def scatter_order(n, cell_of, slot, cell_begin, order):
 
 @cuda.jit(cache=True)
 def gather_rows(n, order, src, dst):
-    """``dst[k, :] = src[order[k], :]`` for ``k < n``."""
-    for k in range(cuda.grid(1), n, cuda.gridsize(1)):
-        s = order[k]
+    """``dst[k, :] = src[order[k], :]`` for ``k < n``; rows past n are copied as they are
+    (the particles excluded earlier stay there, as on the CPU)."""
+    for k in range(cuda.grid(1), src.shape[0], cuda.gridsize(1)):
+        s = order[k] if k < n else k
         for d in range(src.shape[1]):
             dst[k, d] = src[s, d]
 
 
 @cuda.jit(cache=True)
 def gather(n, order, src, dst):
-    """``dst[k] = src[order[k]]`` for ``k < n``."""
-    for k in range(cuda.grid(1), n, cuda.gridsize(1)):
-        dst[k] = src[order[k]]
+    """``dst[k] = src[order[k]]`` for ``k < n``; entries past n are copied as they are."""
+    for k in range(cuda.grid(1), src.shape[0], cuda.gridsize(1)):
+        dst[k] = src[order[k] if k < n else k]
 
 
 # ------------------------------------------------------------------------------ EOS and forces

@@ -151,7 +151,7 @@ class CudaStepper:
         for key, spare in dv.spare.items():
             src = a[key]
             kern = ck.gather_rows if src.ndim == 2 else ck.gather
-            kern[nb](n_old, dv.order, src, spare)
+            kern[ck.launch(dv.n_alloc)](n_old, dv.order, src, spare)
             a[key], dv.spare[key] = spare, src
         ck.fill_int[nb](a["outflag"], 0)
         st.n = int(dv.cell_begin[dv.ncells:dv.ncells + 1].copy_to_host()[0])

@@ -91,12 +91,17 @@ def run(f, device, steps, seed=1, prepare=None):
         prepare(st)
     sp = make_stepper(st, device=device)
     dts = []
+    st.extra["excluded"] = {}  # idp -> outflag code, as the run loop records them
     for _ in range(steps):
         r = sp.step(st)
         st.time += r.dt
         st.step += 1
         dts.append(r.dt)
         assert r.bad < 0
+        if r.n_new_out:  # the GPU stepper has copied the particles back
+            fo = np.flatnonzero(st.outflag[:st.n])
+            st.extra["excluded"].update(zip(st.idp[fo].tolist(), st.outflag[fo].tolist(),
+                                            strict=True))
     sp.sync_host(st)
     order = np.argsort(st.idp[:st.n])
     fields = {k: st.arrays[k][:st.n][order].astype(np.float64) for k in FIELDS}
@@ -127,14 +132,19 @@ def test_gpu_steps_match_cpu_per_particle(combo):
 def test_exclusions_match_cpu():
     """A particle thrown out of the domain and one whose density leaves RhopOut are excluded
     on the device, as on the CPU, and the active set shrinks the same way."""
+    from solver.layout import OUT_DENSITY, OUT_POSITION
+
     f = Features(dim=2, density_diffusion=D.FOURTAKAS)
 
     def prepare(st):
         fl = np.flatnonzero(st.ptype == 1)
-        st.vel[fl[-1], 1] = 400.0  # leaves through the top within a step or two
+        st.pos[fl[-1], 1] = 0.495  # alone 5 mm below the domain's top, at 100 m/s upwards
+        st.vel[fl[-1], 1] = 100.0
         st.rho[fl[0]] = 1400.0  # above RhopOutMax 1300
     st_c, cpu, _ = run(f, "cpu", 3, prepare=prepare)
     st_g, gpu, _ = run(f, "gpu", 3, prepare=prepare)
+    assert sorted(st_c.extra["excluded"].values()) == [OUT_POSITION, OUT_DENSITY]
+    assert st_g.extra["excluded"] == st_c.extra["excluded"]
     assert st_c.n == st_g.n == len(st_c.idp) - 2
     np.testing.assert_array_equal(np.sort(st_c.idp[st_c.n:]), np.sort(st_g.idp[st_g.n:]))
     assert_close(cpu, gpu, 64)
