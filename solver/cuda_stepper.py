@@ -65,14 +65,6 @@ def device_name() -> str:
                    "or run with --cpu")
 
 
-def device_memory() -> tuple[int, int] | None:
-    """(free, total) device memory in bytes, or None under the simulator."""
-    if device_name() == SIMULATOR:
-        return None
-    free, total = cuda.current_context().get_memory_info()
-    return int(free), int(total)
-
-
 class _Device:
     """The device copy of one state's arrays, work arrays and constants."""
 

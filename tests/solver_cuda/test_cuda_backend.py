@@ -129,6 +129,23 @@ def test_gpu_steps_match_cpu_per_particle(combo):
     assert_close(cpu, gpu, f.precision)
 
 
+#: The full product of the accepted features (192 combinations; -m slow: each compiles its own
+#: CPU pair kernel, minutes apiece on 2 cores, so CI runs the covering set above).
+EVERY = [(dim, k, t, i, v, d, p) for dim in (2, 3) for k, t in ((W, False), (C, False), (C, True))
+         for i in (V, S) for v in (A, L) for d in D for p in (64, 32)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("combo", EVERY, ids=lambda c: "-".join(str(getattr(v, "name", v))
+                                                                for v in c))
+def test_every_accepted_combination_matches_cpu(combo):
+    f = features_of(*combo)
+    st_c, cpu, dt_c = run(f, "cpu", 2)
+    st_g, gpu, dt_g = run(f, "gpu", 2)
+    np.testing.assert_allclose(dt_g, dt_c, rtol=RTOL[f.precision])
+    assert_close(cpu, gpu, f.precision)
+
+
 def test_exclusions_match_cpu():
     """A particle thrown out of the domain and one whose density leaves RhopOut are excluded
     on the device, as on the CPU, and the active set shrinks the same way."""
