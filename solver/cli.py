@@ -55,6 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="delete an earlier run in OUTDIR (snapshots, logs) and start again")
     p.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    dev = p.add_mutually_exclusive_group()
+    dev.add_argument("--gpu", dest="device", action="store_const", const="gpu",
+                     help="run on the CUDA GPU (pip install \".[gpu]\"); features not on the "
+                     "GPU yet are refused")
+    dev.add_argument("--cpu", dest="device", action="store_const", const="cpu",
+                     help="run on the CPU (the default)")
+    p.set_defaults(device="cpu")
     return p
 
 
@@ -71,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         from solver.config import ConfigError
+        from solver.features import FeatureError
         from solver.run import DivergenceError, RunFailed, RunInterrupted, run_case
         from solver.runfolder import RunExistsError
         from solver.runlog import RunLogError
@@ -83,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         run_case(args.outdir, overrides=overrides, restart=args.restart, threads=args.threads,
                  progress=None if args.quiet else sys.stderr, stream=sys.stdout,
                  max_steps=args.max_steps,
-                 overwrite=args.overwrite)
+                 overwrite=args.overwrite, device=args.device)
     except RunInterrupted as exc:
         print(f"sphrun: {exc.message}", file=sys.stderr)
         return 128 + exc.signum
@@ -96,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         return 3
     except RunFailed as exc:
         return fail("sphrun", exc, 1)
-    except (ConfigError, SnapshotError, CaseError, ParticleSetError, RunExistsError,
+    except (ConfigError, FeatureError, SnapshotError, CaseError, ParticleSetError,
+            RunExistsError,
             RunLogError, FileNotFoundError) as exc:
         return fail("sphrun", exc)
     except OSError as exc:

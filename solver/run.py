@@ -296,7 +296,8 @@ def _continue_hint(outdir: Path) -> str:
 
 
 def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO | None = None,
-             write_first: bool = True, max_steps: int | None = None) -> dict[str, Any]:
+             write_first: bool = True, max_steps: int | None = None,
+             device: str = "cpu") -> dict[str, Any]:
     """Step ``st`` to TimeMax writing snapshots; return the run summary dict.
 
     ``part`` is the number of the snapshot describing ``st`` (0 at t = 0); it is written when
@@ -327,6 +328,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     status = "running"
     message = ""
     compile_s = 0.0
+    stepper = None
     particle_steps = 0
     last_dt = 0.0
     # the snapshot a restart would continue from, and the step it describes
@@ -339,6 +341,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     def write_part(k: int) -> None:
         nonlocal last_good, last_step
         path = snap_io.snapshot_path(data, k)
+        stepper.sync_host(st)  # a GPU run copies its particles back for the snapshot
         snap_io.write_snapshot(path, snapshot_of(st, k))
         last_good, last_step = path, st.step
 
@@ -351,10 +354,11 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     with stop:
         try:
             t0 = time.perf_counter()
-            stepper = make_stepper(st)
+            stepper = make_stepper(st, device=device)
             stepper.step(scratch_copy(st))  # compile (or load from cache) on a throw-away copy
             compile_s = time.perf_counter() - t0
-            log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load)")
+            log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load) on "
+                    f"{stepper.device_name}")
             if write_first:
                 write_part(part)
                 log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
@@ -463,7 +467,11 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                 "features": cfg.features.as_dict(),
                 "last_part": part,
                 "last_snapshot": str(last_good.relative_to(outdir)) if last_good else None,
+                "device": stepper.device_name if stepper is not None else device,
             }
+            if stepper is not None and stepper.device_name != "cpu":
+                summary["device_bytes_per_particle"] = (stepper.device_bytes()
+                                                        / max(st.n_alloc, 1))
             if stop.signum is not None:
                 summary["signal"] = signal.Signals(stop.signum).name
             if st.zones is not None:
@@ -539,7 +547,8 @@ def find_case(outdir: Path) -> tuple[Path, Path]:
 def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
              restart: str | int | None = None, threads: int | None = None,
              progress: TextIO | None = sys.stderr, stream: TextIO | None = sys.stdout,
-             max_steps: int | None = None, overwrite: bool = False) -> dict[str, Any]:
+             max_steps: int | None = None, overwrite: bool = False,
+             device: str = "cpu") -> dict[str, Any]:
     """Run (or continue, with ``restart`` = ``"last"`` or a PART number) the case in ``outdir``.
 
     A folder that holds an earlier run (snapshots or run logs) is refused
@@ -574,6 +583,11 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         raise ConfigError(f"{pset_path}: a phase array needs a two-phase case (<phases> with an "
                           "air phase) and a two-phase case needs the phase array; run gencase "
                           "again")
+    if device == "gpu":
+        from solver.cuda_stepper import check_features, device_name
+
+        check_features(cfg.features)
+        device_name()  # no GPU: refused here, never run on the CPU instead
     check_not_running(outdir)
     log = RunLog(outdir, stream=stream)
     data = outdir / "data"
@@ -615,4 +629,4 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
                 f"TimeOut {cfg.time_out:g} s: next output at "
                 f"t = {next_output_time(st.time, cfg.time_out):.6g} s)")
     return simulate(st, outdir, part, log, progress=progress, write_first=write_first,
-                    max_steps=max_steps)
+                    max_steps=max_steps, device=device)
