@@ -386,6 +386,14 @@ def _file_movement(r: Reader, el: etree._Element, base: dict, files: list[Path],
     path = Path(name.replace("\\", "/"))
     if not path.is_absolute():
         path = Path(r.file).parent / path
+    if not path.exists():
+        # GenCase does not read motion data files; DualSPHysics reads them when it runs.
+        # gencase goes on (a case collected without its data files still opens) and the
+        # solver refuses the movement (solver.config).
+        r.warn(fel, f"motion data file {path} not found: gencase goes on, sphrun will need it")
+        fields3 = (True, False, False) if rotation else tuple(f is not None and f >= 0
+                                                              for f in fxyz)
+        return Movement(**base, file=name, fields=fields3)  # type: ignore[arg-type]
     rows = read_datafile(path, fields, file=r.file, line=fel.sourceline)
     times = tuple(row[ft] for row in rows)
     if any(b < a for a, b in zip(times, times[1:], strict=False)):

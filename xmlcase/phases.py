@@ -222,15 +222,18 @@ _PROPERTY_KEYS = ("rhop0", "gamma", "cs0", "visco", "phasetype")
 
 
 def _property_values(r: Reader, prop: etree._Element) -> dict[str, float]:
-    """The numeric values of one ``<property>`` (attribute or ``<key value=""/>`` child)."""
-    r.check_attrs(prop, {"name", *_PROPERTY_KEYS})
+    """The liquid-gas values of one ``<property>`` (attribute or ``<key value=""/>`` child).
+
+    Other attributes and children (Chrono materials: Young_Modulus, ...) are not this model's
+    and are left to the blocks that use them.
+    """
     vals: dict[str, float] = {}
     for key in _PROPERTY_KEYS:
         if prop.get(key) is not None:
             vals[key] = r.get_float(prop, key, required=True)
-    for c in r.children(prop, set(_PROPERTY_KEYS)):
-        r.check_attrs(c, {"value"})
-        vals[c.tag] = r.get_float(c, "value", required=True)
+    for c in prop:
+        if isinstance(c.tag, str) and c.tag in _PROPERTY_KEYS and r.is_active(c):
+            vals[c.tag] = r.get_float(c, "value", required=True)
     return vals
 
 
@@ -259,19 +262,23 @@ def parse_liquid_gas_properties(r: Reader, el: etree._Element | None, *, fluidco
         return None
     props: dict[str, tuple[etree._Element, dict[str, float]]] = {}
     links: list[tuple[etree._Element, int, str]] = []
-    for c in r.children(el, {"links", "property"}):
+    # Only links and properties are read; other children (Chrono's <propertyfile>, ...)
+    # belong to blocks this model does not run, and pass through unchanged.
+    for c in el:
+        if not isinstance(c.tag, str) or not r.is_active(c):
+            continue
         if c.tag == "property":
             name = (c.get("name") or "").strip()
             props[name] = (c, _property_values(r, c))
-            continue
-        for link in r.children(c, {"link"}):
-            mk = link.get("mkfluid")
-            if mk is None:
-                continue  # mkbound links name materials of boundaries (Chrono, floatings)
-            r.check_attrs(link, {"mkfluid", "mkbound", "property"})
-            links.append((link, r.get_int(link, "mkfluid", required=True, minimum=0,
-                                          maximum=fluidcount - 1),
-                          (link.get("property") or "").strip()))
+        elif c.tag == "links":
+            for link in c:
+                if not isinstance(link.tag, str) or link.tag != "link":
+                    continue
+                if link.get("mkfluid") is None:
+                    continue  # mkbound links name materials of boundaries (Chrono, floatings)
+                links.append((link, r.get_int(link, "mkfluid", required=True, minimum=0,
+                                              maximum=fluidcount - 1),
+                              (link.get("property") or "").strip()))
     out: list[Phase] = []
     for link, mk, name in links:
         if name not in props:

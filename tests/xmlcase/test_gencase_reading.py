@@ -97,7 +97,8 @@ def test_unknown_parameter_key_warns_with_the_nearest_name(tmp_path):
               'value="1" /><parameter key="Shiftng" value="0" />')
     case = load_case(write_case(tmp_path, FLUID, params=params))
     text = "\n".join(case.warnings)
-    assert "'BoundaryMethod' is ignored" in text and "'FlowType' is ignored" in text
+    assert "'BoundaryMethod' is ignored" in text
+    assert "FlowType" not in text  # read: DualSPHysics' liquid-gas key (xmlcase.phases)
     assert "'Shiftng' is ignored (did you mean 'Shifting'?)" in text
 
 

@@ -84,7 +84,7 @@ def test_idle_objreal_warns(tmp_path):
     out = tmp_path / "out"
     assert gencase_main([str(_case(tmp_path, PISTON.replace('ref="3"', 'ref="7"'))),
                          str(out)]) == 0
-    assert "objreal ref=[7] moves no particles" in (out / "T.out").read_text()
+    assert "moves mkbound [7], which has no particles" in (out / "T.out").read_text()
 
 
 BAD = [
@@ -124,8 +124,10 @@ def test_bad_axis_and_files(tmp_path):
     fmov = """<motion><objreal ref="3"><begin mov="1" start="0" />
       <mvrectfile id="1" duration="1"><file name="{name}" fields="2" fieldtime="0"
       fieldx="{fx}"/></mvrectfile></objreal></motion>"""
-    with pytest.raises(CaseError, match=r"<file>: cannot read motion data file .*nope.txt"):
-        load_case(_case(tmp_path, fmov.format(name="nope.txt", fx=1)))
+    # a missing data file: GenCase reads none, so gencase warns and goes on (a collected case
+    # opens without its data files); the solver refuses the movement (solver.config)
+    case = load_case(_case(tmp_path, fmov.format(name="nope.txt", fx=1)))
+    assert any("nope.txt not found" in w for w in case.warnings)
     (tmp_path / "one.txt").write_text("# t x\n0 1\n")
     with pytest.raises(CaseError, match="1 data rows; expected data for at least two times"):
         load_case(_case(tmp_path, fmov.format(name="one.txt", fx=1)))
