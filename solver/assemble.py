@@ -15,14 +15,15 @@ Import order of ``solver/`` (each layer imports only layers above it; tested wit
     features, exclusion -> kernels              feature set, exclusion rules (source),
                                                 smoothing kernels (source)
     cpu_terms, cuda_terms                       the sources compiled for the CPU / the GPU
-    neighbours, integrators, interact,          CPU kernels
-      multiphase, inflow
+    neighbours, integrators, interact,          CPU kernels, prescribed motion
+      multiphase, inflow, motion
     cuda_kernels                                GPU kernels
     stepper                                     one step composed from kernels
     cuda_stepper                                one step on the GPU (device-resident state)
     assemble                                    Features -> kernels, arrays, stepper
     config, state                               run configuration, particle state
-    snapshot, diagnostics, run, cli             files, run loop, command line
+    snapshot, runlog, diagnostics, runfolder    files, logs, run folders
+    run, cli                                    run loop, command line
 """
 
 from __future__ import annotations

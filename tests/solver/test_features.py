@@ -46,10 +46,11 @@ def test_unsupported_features_are_clear_errors(kw, msg):
 def _fresh_ir(features):
     """LLVM IR of the interaction kernel compiled now (the disk-cached one can't be inspected)."""
     k = kernels_for(features).interact
-    # Without vectorisation, so that the IR grows with the code compiled in (the vectoriser
-    # picks different loop versions per variant).
-    saved = numba.config.LOOP_VECTORIZE, numba.config.SLP_VECTORIZE
-    numba.config.LOOP_VECTORIZE = numba.config.SLP_VECTORIZE = False
+    # Unoptimised (LLVM -O0), so that the IR grows with the code compiled in: the optimiser
+    # unrolls and vectorises each variant differently. Numba prunes the disabled branches
+    # itself, before LLVM.
+    saved = numba.config.OPT
+    numba.config.OPT = 0
     fresh = numba.njit(parallel=True, fastmath=set(FASTMATH), error_model="numpy")(k.py_func)
     n = 2
     args = (n, np.zeros((n, features.dim)), np.zeros((n, features.dim)), np.ones(n), np.zeros(n),
@@ -60,15 +61,20 @@ def _fresh_ir(features):
     try:
         fresh(*args)
     finally:
-        numba.config.LOOP_VECTORIZE, numba.config.SLP_VECTORIZE = saved
+        numba.config.OPT = saved
     return "".join(fresh.inspect_llvm().values())
+
+
+def _flops(ir: str) -> int:
+    """Floating-point arithmetic instructions in LLVM IR (the code a term adds)."""
+    return len(re.findall(r"= (?:fadd|fsub|fmul|fdiv)\b", ir))
 
 
 def test_disabled_density_diffusion_is_not_compiled():
     ir_none = _fresh_ir(Features(dim=2))
     ir_molteni = _fresh_ir(Features(dim=2, density_diffusion=DensityDT.MOLTENI))
     ir_fourtakas = _fresh_ir(Features(dim=2, density_diffusion=DensityDT.FOURTAKAS))
-    assert len(ir_none) < len(ir_molteni) < len(ir_fourtakas)
+    assert _flops(ir_none) < _flops(ir_molteni) < _flops(ir_fourtakas)
     # No pow() in any pair loop: Fourtakas' hydrostatic part is a series (solver.terms).
     for ir in (ir_none, ir_molteni, ir_fourtakas):
         assert not re.search(r"pow", ir)

@@ -15,16 +15,19 @@ LAYERS = {
     "features": 1, "exclusion": 1, "kernels": 2,
     "cpu_terms": 3, "cuda_terms": 3,
     "neighbours": 4, "integrators": 4, "interact": 4, "multiphase": 4, "inflow": 4,
+    "motion": 4,
     "cuda_kernels": 5,
     "stepper": 5,
     "cuda_stepper": 6,
     "assemble": 7,
     "config": 8, "state": 9,
-    "snapshot": 10, "diagnostics": 11, "run": 12, "cli": 13,
+    "snapshot": 10, "runlog": 10, "diagnostics": 11, "runfolder": 11, "run": 12, "cli": 13,
 }
 #: Imports inside functions that are deliberate (lazy, so a case without the feature never
 #: loads it): module -> modules it may import lazily from a later layer.
-LAZY_UP = {"inflow": {"multiphase"}}
+LAZY_UP = {"inflow": {"multiphase"},
+           # the divergence error of a moving wall leaving the domain (raised mid-run)
+           "motion": {"run"}}
 
 
 def _solver_imports(path: Path) -> list[tuple[str, bool]]:
