@@ -133,8 +133,8 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         ``grid`` = (ncx, ncy, ncz); ``cell_begin[c]`` is the first sorted particle of cell c.
         ``pair_pos`` (dim, >= n) float64 and ``pair_val`` (dim + 3, >= n) of the loop's float
         type are work arrays: the neighbour data are copied there first, one contiguous row
-        per component (velocity, density, pressure, mass), because LLVM vectorises the pair
-        loop over contiguous rows and not over the (n, dim) rows of the state.
+        per component (velocity, density, pressure, mass), so each neighbour range is read
+        from a few contiguous rows in the loop's float type.
         """
         zero = FT(0.0)
         one = FT(1.0)

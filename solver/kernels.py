@@ -55,8 +55,8 @@ def wendland_f(q, bk):
 def wendland_f_inside(w, bk):
     """Wendland C2 gradient factor from ``w = 1 - q/2`` of a pair known to be inside 2h.
 
-    The branch-free form of :func:`wendland_f` for the pair loops (``bk w^3``); the caller
-    masks pairs outside the support.
+    The form of :func:`wendland_f` for the pair loops (``bk w^3``), which skip pairs outside
+    the support before calling it.
     """
     return bk * w * w * w
 
