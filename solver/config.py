@@ -113,15 +113,6 @@ class RunConfig:
 OVERRIDABLE = ("time_max", "time_out", "cflnumber", "rhop_out_min", "rhop_out_max", "dt_fixed")
 
 
-def _all_movements(objects) -> list:
-    """Every movement of ``objects`` and their children (``xmlcase.motion``)."""
-    out = []
-    for obj in objects:
-        out.extend(obj.movements)
-        out.extend(_all_movements(getattr(obj, "children", ())))
-    return out
-
-
 def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | None = None
                      ) -> RunConfig:
     """Build a :class:`RunConfig` from an ``xmlcase.load_case`` result.
@@ -169,8 +160,8 @@ def config_from_case(case: Any, pos: np.ndarray, overrides: dict[str, Any] | Non
     if motion is not None and not motion.refs:
         motion = None  # only virtual objects: nothing moves
     if motion is not None:
-        missing = sorted({m.file for m in _all_movements(motion.objects)
-                          if m.file and not m.times})
+        missing = sorted({m.file for top in motion.objects for obj in top.walk()
+                          for m in obj.movements if m.file and not m.times})
         if missing:
             raise ConfigError(f"{case.source}: motion data file(s) {', '.join(missing)} not "
                               "found beside the case; put them there and run gencase again")
