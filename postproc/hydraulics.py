@@ -124,6 +124,22 @@ def y90_v90(y: np.ndarray, c: np.ndarray, v: np.ndarray | None = None,
     return y90, float(np.interp(y90, y[ok], v[ok]))
 
 
+def water_volume_between(snap: Snapshot, x0: float, x1: float) -> float:
+    """Water volume V = sum of m_j / rho_j over the fluid particles with x0 < x_j < x1.
+
+    Per unit width in 2-D [m^2]; buffer particles of inlet/outlet zones and air particles are
+    not counted. Between two measuring sections it closes the mass balance
+    q1 - q2 = dV/dt, so its time derivative is the rate at which the flow between them still
+    stores water: zero in steady flow.
+    """
+    water = type_mask(snap, set(TYPE_GROUPS["fluid"] - TYPE_GROUPS["buffer"]))
+    if snap.phase is not None:
+        water &= snap.phase == 0
+    x = snap.pos[:, 0]
+    sel = water & (x > x0) & (x < x1)
+    return float(particle_volume(snap)[sel].sum())
+
+
 def section_discharge(s: np.ndarray, c: np.ndarray, un: np.ndarray) -> tuple[float, float]:
     """Unit discharge q = int (1 - C) u_n ds and clear-water depth d = int (1 - C) ds.
 

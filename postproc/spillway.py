@@ -22,10 +22,12 @@ mean velocity q2/h2. Section 1-1 is vertical; its surface level is zbed + clear-
 
 * ``PREFIX_Spillway.csv``: one row per snapshot: Part, Time [s], Y90_k, V90_k per step edge k
   (0 = first edge in the file), and with the sections q1, h1, v1, zs1, q2, h2, v2, E2, H1, E1,
-  eta [%] (lengths m, velocities m/s, discharges m^2/s);
+  eta [%] and V12 [m^2], the water volume between sections 1-1 and 2-2 (particles, not
+  interpolated) (lengths m, velocities m/s, discharges m^2/s);
 * ``PREFIX_SpillwaySummary.csv``: per quantity the mean, standard deviation and sample count
-  over the steady window (t_start, t_end), Y90/dc and V90/Vc in ``normalised``, plus the q, dc
-  and Vc used;
+  over the steady window (t_start, t_end), Y90/dc and V90/Vc in ``normalised``, plus
+  ``dV12/dt`` (the storage rate: least-squares slope of V12 over the window, over q in
+  ``normalised``) and the q, dc and Vc used;
 * ``PREFIX_SpillwayProfiles.csv``: long table Part, Time, step, y [m], C [-], V [m/s].
 """
 
@@ -56,6 +58,7 @@ from postproc.hydraulics import (
     section_discharge,
     steady_window,
     time_average,
+    water_volume_between,
     y90_v90,
 )
 from solver.snapshot import Snapshot
@@ -204,6 +207,8 @@ def analyse_snapshot(snap: Snapshot, spec: SpillwaySpec, part: int = 0) -> Snaps
         v2 = q2 / h2 if h2 > 0 else math.nan
         alpha = section2_alpha(spec)
         scalars.update(q2=q2, h2=h2, v2=v2, E2=energy_downstream(h2, v2, alpha, g))
+    if "section1" in lines and "section2" in lines:
+        scalars["V12"] = water_volume_between(snap, spec.section1["x"], spec.section2["x"])
     if "section1" in lines and "section2" in lines and spec.crest_z is not None:
         datum = spec.datum_z if spec.datum_z is not None else spec.section2["zbed"]
         e1 = energy_upstream(spec.crest_z, datum, scalars["zs1"], scalars["v1"], g)
@@ -266,6 +271,14 @@ def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> Spi
             row.update(normalised=mean / dc, norm_std=std / dc, norm_by="dc")
         elif col.startswith("V90_"):
             row.update(normalised=mean / vc, norm_std=std / vc, norm_by="Vc")
+        summary_rows.append(row)
+    if "V12" in table and sel.sum() >= 2:
+        # storage rate between the sections (least-squares slope of V12 over the window): the
+        # flow is steady when it is small against q (q1 - q2 = dV12/dt)
+        rate = float(np.polyfit(t[sel], table["V12"].to_numpy()[sel], 1)[0])
+        row = {"quantity": "dV12/dt", "mean": rate, "std": 0.0, "n": int(sel.sum())}
+        if q:
+            row.update(normalised=rate / q, norm_std=0.0, norm_by="q")
         summary_rows.append(row)
     summary_rows.append({"quantity": "q_ref", "mean": q, "std": 0.0, "n": 0})
     summary_rows.append({"quantity": "dc", "mean": dc, "std": 0.0, "n": 0})

@@ -57,7 +57,7 @@ def geometry(*, dp: float, q: float, n_steps: int, step_h: float, step_l: float,
              weir_length: float, weir_height: float, approach_length: float,
              downstream_length: float, inlet_layers: int, downstream: str, basin_wall: float,
              two_phase: bool, gravity: float = G, names: dict[str, str] | None = None,
-             air_lid: str = "chute") -> dict[str, Any]:
+             air_lid: str = "chute", prefill: str = "none") -> dict[str, Any]:
     """All coordinates the spillway case template draws (see the module docstring).
 
     ``names`` maps the geometric quantities (``dp``, ``step_h``, ``step_l``, ``q``, ...) to the
@@ -111,6 +111,11 @@ def geometry(*, dp: float, q: float, n_steps: int, step_h: float, step_l: float,
         prof.append(edges[k - 1])
     x_right = x_out + width + dp if downstream == "outlet" else x_end
     prof.append((x_right, 0.0))
+    # prefill "cavities": the polygon between the step profile and the pseudo-bottom (the
+    # straight line from the crest end through every step edge), still water at t = 0. The
+    # inflow alone needs n l h / (2 q) to fill the cavities (2.2 s for Q22) before any water
+    # leaves the chute foot; the steady state does not depend on the start.
+    cavities = prof[3:3 + 2 * n_steps + 1] if prefill == "cavities" else []
     out_h = max(4 * dc, 8 * dp)
     # two-phase lid: horizontal, or ("chute") parallel to the pseudo-bottom over the steps at
     # the height it has over the crest, which keeps the air a band over the flow
@@ -140,7 +145,8 @@ def geometry(*, dp: float, q: float, n_steps: int, step_h: float, step_l: float,
         # density spike at the inlet's top corner, 60 deg spillway at dp 0.02, t = 0.70 s);
         # with air the air inlet zone sits above zsurf
         "inlet_top": zsurf if two_phase else back_top - 0.5 * dp,
-        "width": width, "profile": prof, "walls": walls, "edges": edges, "lid": lid,
+        "width": width, "profile": prof, "walls": walls, "cavities": cavities, "edges": edges,
+        "lid": lid,
         "pointmin": (x_lw - 3 * dp, 0.0, -3 * dp),
         "pointmax": (x_right + 3 * dp, 0.0, top + 0.2),
         "air_seed": (0.5 * (x_w + x_c), 0.5 * (zsurf + lid) if two_phase else 0.0),
@@ -195,7 +201,8 @@ def _derive(values, *, n_steps, step_h, step_l, weir_length, names):
                    downstream_length=values["downstream_length"],
                    inlet_layers=values["inlet_layers"], downstream=values["downstream"],
                    basin_wall=values["basin_wall"], two_phase=values["two_phase"],
-                   gravity=values["gravity"], names=names, air_lid=values["air_lid"])
+                   gravity=values["gravity"], names=names, air_lid=values["air_lid"],
+                   prefill=values["prefill"])
     geo["n_steps"] = n_steps
     geo["step_h"] = step_h
     geo["step_l"] = step_l

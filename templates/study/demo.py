@@ -34,6 +34,11 @@ CASE = "UQChute"
 DEFAULT_DP = 0.01
 DEFAULT_TMAX = 4.0
 DEFAULT_TOUT = 0.05
+#: start of the averaging window [s]: from here on the default run's flow is established
+#: (storage between the sections below 5 % of q; docs/demo.md, measured)
+DEFAULT_WINDOW_START = 2.0
+#: shortest averaging window [s] the fixed start leaves; a shorter run uses the detection
+MIN_WINDOW = 0.5
 #: fraction of the run averaged when the steady-window detection finds no steady tail
 FALLBACK_WINDOW = 0.4
 
@@ -103,7 +108,8 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
              threads: int | None = None, sets: Sequence[str] = (),
              say: Callable[[str], None] = print,
              commands: dict[str, list[str]] | None = None, timeout_s: float | None = None,
-             progress_every: float = 10.0) -> Path:
+             progress_every: float = 10.0,
+             window_start: float | None = DEFAULT_WINDOW_START) -> Path:
     """Run the UQ chute Q22 end to end and write its report; return ``OUTDIR/report/REPORT.md``.
 
     Parameters
@@ -124,6 +130,11 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
         Stage command prefixes overriding :data:`templates.study.runners.DEFAULT_COMMANDS`.
     timeout_s : float, optional
         Limit per stage.
+    window_start : float or None
+        Start of the averaging window [s] (it ends with the run); default
+        :data:`DEFAULT_WINDOW_START`, measured for the default case. None, or a start that
+        leaves less than :data:`MIN_WINDOW` of the run, uses measuretool's steady-window
+        detection instead (moved later if the flow had not reached the chute foot).
     """
     busy = _busy_cores()
     auto = threads is None
@@ -196,6 +207,17 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
     notes: list[str] = []
     mcmd = [*cmds["measuretool"], str(out_dir), "-spillway", str(spill), "-savecsv", str(prefix),
             "-quiet"]
+    if window_start is not None and window_start + MIN_WINDOW <= tmax_run:
+        # the window end a snapshot past tmax, so that the last one (t slightly above tmax)
+        # counts
+        _run_stage("measuretool", [*mcmd, f"-steady:{window_start:g}:{tmax_run + tout:g}"],
+                   outdir, timings, threads, timeout_s)
+        return _report(rep_dir, spill, prefix, out_dir, timings, params, tmax_run, threads,
+                       notes, outdir, say)
+    if window_start is not None:
+        notes.append(f"The run ({tmax_run:g} s) is too short for the averaging window of the "
+                     f"default case ({window_start:g} s to the end, at least {MIN_WINDOW:g} s): "
+                     "the window comes from measuretool's steady-window detection instead.")
     try:
         _run_stage("measuretool", mcmd, outdir, timings, threads, timeout_s)
     except DemoError as exc:
@@ -216,7 +238,14 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
         say(f"  averaging window {window[0]:g} to {tmax_run:g} s: {notes[-1]}")
         _run_stage("measuretool", [*mcmd, f"-steady:{window[0]:.10g}:{window[1]:.10g}"], outdir,
                    timings, threads, timeout_s)
+    return _report(rep_dir, spill, prefix, out_dir, timings, params, tmax_run, threads, notes,
+                   outdir, say)
 
+
+def _report(rep_dir: Path, spill: Path, prefix: Path, out_dir: Path, timings: dict[str, float],
+            params: dict[str, str], tmax_run: float, threads: int, notes: list[str],
+            outdir: Path, say: Callable[[str], None]) -> Path:
+    """Stage 5: write the report from the measuretool tables."""
     say("[5/5] report")
     from templates.study.report import ReportError, write_demo_report
 
@@ -323,7 +352,24 @@ def build_parser(prog: str = "stepsph demo") -> argparse.ArgumentParser:
                    help="ucchute template parameter (repeatable; see `stepsph list`)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="limit per stage [s] (default none)")
+    p.add_argument("--window-start", type=_window_start, default=DEFAULT_WINDOW_START,
+                   metavar="T0|auto",
+                   help=f"start of the averaging window [s], which ends with the run (default "
+                        f"{DEFAULT_WINDOW_START:g}, measured for the default case: docs/demo.md); "
+                        "'auto': measuretool's steady-window detection")
     return p
+
+
+def _window_start(text: str) -> float | None:
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither a time [s] nor 'auto'") from None
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the window start must be >= 0")
+    return value
 
 
 def main_demo(argv: Sequence[str] | None = None) -> int:
@@ -335,7 +381,8 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
 
     try:
         report = run_demo(args.outdir, dp=args.dp, tmax=args.tmax, threads=args.threads,
-                          sets=args.sets, say=say, timeout_s=args.timeout)
+                          sets=args.sets, say=say, timeout_s=args.timeout,
+                          window_start=args.window_start)
     except DemoError as exc:
         print(f"stepsph demo: error: {exc}", file=sys.stderr)
         return 1 if _is_stage_failure(str(exc)) else 2

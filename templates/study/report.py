@@ -13,6 +13,12 @@ Checks (validation-data.md section 3):
   :func:`step_table`;
 * energy (3.4): k step heights below the crest, V90/Vc <= sqrt(2 (k h/dc + 1.5)) (frictionless
   fall from the critical head over the crest), :func:`energy_bound`.
+
+Whether the run resolves an established flow (issue 16; :func:`flow_criteria`): over the
+averaging window the discharge at the chute foot q2 is within :data:`Q2_TOLERANCE` of the
+imposed q, the water stored between sections 1-1 and 2-2 changes by less than
+:data:`STORAGE_TOLERANCE` q (mass balance q1 - q2 = dV12/dt), and Y90 on steps 3-8 spans at
+least :data:`MIN_Y90_DP` particle spacings.
 """
 
 from __future__ import annotations
@@ -40,6 +46,54 @@ SEED_ERROR_Y90 = 13.08
 SEED_ERROR_V90 = 7.06
 #: measuretool's CSV separator (postproc.csvio)
 SEP = ";"
+#: established flow: |q2/q - 1| at most this over the averaging window
+Q2_TOLERANCE = 0.10
+#: steady storage: |dV12/dt| / q at most this (the flow between the sections no longer fills)
+STORAGE_TOLERANCE = 0.05
+#: resolved depth: Y90 on every validation step at least this many particle spacings
+MIN_Y90_DP = 8.0
+
+
+@dataclass(frozen=True)
+class FlowCriteria:
+    """The established-and-resolved test of a run (:func:`flow_criteria`); NaN = not measured."""
+
+    q2_over_q: float
+    storage_over_q: float
+    min_y90_dp: float
+
+    @property
+    def q2_ok(self) -> bool:
+        return bool(abs(self.q2_over_q - 1.0) <= Q2_TOLERANCE)
+
+    @property
+    def storage_ok(self) -> bool:
+        return bool(abs(self.storage_over_q) <= STORAGE_TOLERANCE)
+
+    @property
+    def y90_ok(self) -> bool:
+        return bool(self.min_y90_dp >= MIN_Y90_DP)
+
+    @property
+    def all_ok(self) -> bool:
+        return self.q2_ok and self.storage_ok and self.y90_ok
+
+
+def flow_criteria(summary: pd.DataFrame, steps: pd.DataFrame, q: float, dp: float
+                  ) -> FlowCriteria:
+    """q2/q and (dV12/dt)/q over the window, and the smallest Y90/dp on the step table's steps.
+
+    ``summary`` is ``PREFIX_SpillwaySummary.csv`` (``q2`` and ``dV12/dt`` rows; NaN where
+    measuretool wrote none), ``steps`` the :func:`step_table`.
+    """
+    by = summary.set_index("quantity")
+
+    def mean(name: str) -> float:
+        return float(by.loc[name, "mean"]) if name in by.index else math.nan
+
+    y90 = steps["Y90 [m]"].to_numpy(dtype=np.float64)
+    return FlowCriteria(q2_over_q=mean("q2") / q, storage_over_q=mean("dV12/dt") / q,
+                        min_y90_dp=float(np.min(y90)) / dp if len(y90) else math.nan)
 
 
 class ReportError(RuntimeError):
@@ -354,7 +408,8 @@ def markdown(*, steps: pd.DataFrame, regime: FlowRegime, q: float, step_h: float
              window: tuple[float, float], settings: dict[str, Any], gencase: dict[str, Any],
              run: dict[str, Any], timings: dict[str, float], figures: Sequence[str],
              notes: Sequence[str] = (), command: str = "", g: float = G,
-             discharges: dict[str, tuple[float, float]] | None = None) -> str:
+             discharges: dict[str, tuple[float, float]] | None = None,
+             criteria: FlowCriteria | None = None) -> str:
     """The text of ``REPORT.md``; ``discharges`` maps q1, q2 to their window mean and std."""
     discharges = discharges or {}
     dc, vc = critical_depth(q, g), critical_velocity(q, g)
@@ -394,6 +449,8 @@ def markdown(*, steps: pd.DataFrame, regime: FlowRegime, q: float, step_h: float
             mean, std = discharges[key]
             lines.append(f"| discharge {key} ({where}) | {_f(mean, '.4f')} +- {_f(std, '.4f')} "
                          f"m^2/s ({_f(mean / q * 100, '.0f')} % of the imposed q) |")
+    crit = flow_criteria_text(criteria) if criteria is not None else []
+    lines += crit
     lines += ["", "## Flow regime (validation-data.md 3.2)", "",
               f"dc/h = {regime.dc_over_h:.3f}; Rajaratnam (1990), skimming once dc/h > 0.8: "
               f"**{'skimming' if regime.rajaratnam_skimming else 'nappe/transition'}**. "
@@ -444,6 +501,24 @@ def markdown(*, steps: pd.DataFrame, regime: FlowRegime, q: float, step_h: float
               "`UQChute_SpillwaySummary.csv` (window means), `UQChute_SpillwayProfiles.csv` "
               "(C and V profiles).", ""]
     return "\n".join(lines)
+
+
+def flow_criteria_text(c: FlowCriteria) -> list[str]:
+    """The report's section on whether the flow is established and resolved."""
+    def verdict(ok: bool, value: float) -> str:
+        return "not measured" if not math.isfinite(value) else ("**yes**" if ok else "**NO**")
+
+    return ["", "## Established and resolved flow", "",
+            "| criterion | measured | holds |", "|---|---|---|",
+            f"| q2 within {Q2_TOLERANCE:.0%} of q (window mean) | q2/q = {_f(c.q2_over_q)} | "
+            f"{verdict(c.q2_ok, c.q2_over_q)} |",
+            f"| storage between sections 1-1 and 2-2 steady: abs(dV12/dt) <= "
+            f"{STORAGE_TOLERANCE:.0%} q | (dV12/dt)/q = {_f(c.storage_over_q)} | "
+            f"{verdict(c.storage_ok, c.storage_over_q)} |",
+            f"| Y90 on steps 3-8 spans >= {MIN_Y90_DP:g} dp | smallest Y90/dp = "
+            f"{_f(c.min_y90_dp, '.1f')} | {verdict(c.y90_ok, c.min_y90_dp)} |", "",
+            "The run resolves an established flow: " + ("**yes**." if c.all_ok else
+            "**no** (see the rows above: run longer with --tmax, or finer with --dp)."), ""]
 
 
 def write_markdown(path: str | os.PathLike, text: str) -> Path:
@@ -522,8 +597,10 @@ def write_demo_report(rep_dir: str | os.PathLike, spillway_json: str | os.PathLi
         figures.append(prof)
     figures.append(steps_png(rep / "steps.png", table))
     figures.append(series_png(rep / "series.png", inputs.table, window, q, steps))
+    dp = settings.get("dp")
+    criteria = flow_criteria(summ, table, q, float(dp)) if dp else None
     text = markdown(steps=table, regime=regime, q=q, step_h=step_h, window=window,
                     settings=settings, gencase=inputs.gencase, run=inputs.run,
                     timings=dict(timings or {}), figures=[str(f) for f in figures], notes=notes,
-                    command=command, g=g, discharges=_discharges(summ))
+                    command=command, g=g, discharges=_discharges(summ), criteria=criteria)
     return write_markdown(rep / "REPORT.md", text)

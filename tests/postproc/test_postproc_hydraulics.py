@@ -184,3 +184,31 @@ def test_two_phase_profile_uses_water_velocity_only():
     y90, v90 = y90_v90(y, c, v)
     assert depth < y90 < depth + 2 * snap.meta["h"]
     assert v90 == pytest.approx(2.0, rel=1e-6)
+
+
+def test_water_volume_between_sections_and_storage_rate(tmp_path):
+    """V12 counts the water between sections 1-1 and 2-2 (particle volumes m/rho, buffer and
+    air left out), and dV12/dt over the window is the storage rate q1 - q2 of the mass balance:
+    a layer that lengthens by L per second at depth d stores d L per second."""
+    from postproc.hydraulics import water_volume_between
+
+    dp, depth = 0.01, 0.05
+    spec_file = tmp_path / "spill.json"
+    spec_file.write_text(json.dumps({
+        "edges": [[0.6, 0.0], [0.7, 0.0]], "ymax": 0.1, "dy": 0.002, "q": 0.05,
+        "section1": {"x": 0.1, "zbed": 0.0, "ztop": 0.2},
+        "section2": {"x": 0.9, "zbed": 0.0, "length": 0.1}, "steady": [0.0, 2.0]}))
+    spec = SpillwaySpec.load(spec_file)
+    results = []
+    for k, length in enumerate((0.5, 0.6, 0.7)):  # the layer front at x = length
+        pos = lattice(dp, (0.0, 0.0, 0.0), (length, 0.0, depth))
+        snap = make_snapshot(pos, dp, 2, time=float(k))
+        expected = depth * (min(length, 0.9) - 0.1)
+        assert water_volume_between(snap, 0.1, 0.9) == pytest.approx(expected, rel=1e-9)
+        results.append(analyse_snapshot(snap, spec, part=k))
+    snap.ptype[:] = 3  # buffer particles are not water of the domain
+    assert water_volume_between(snap, 0.1, 0.9) == 0.0
+    out = analyse_series(results, spec)
+    row = out.summary.set_index("quantity").loc["dV12/dt"]
+    assert row["mean"] == pytest.approx(depth * 0.1, rel=1e-9)
+    assert row["normalised"] == pytest.approx(depth * 0.1 / 0.05, rel=1e-9)

@@ -19,6 +19,7 @@ from postproc.hydraulics import critical_depth, critical_velocity
 from templates.study.report import (
     continuity_product,
     energy_bound,
+    flow_criteria,
     flow_regime,
     mean_profiles,
     profile_shape,
@@ -165,7 +166,10 @@ def test_write_demo_report_stand_in(tmp_path):
     for needle in ("dp | 0.02 m", "nappe/transition", "13.08 %", "7.06 %",
                    "does not give the UQ measured", "(N+1)/(N(1-Cmean))",
                    "averaging window | 1 to 2 s", "Continuity check passed on 6 of 6",
-                   "energy bound on 6 of 6", "(100 % of the imposed q)"):
+                   "energy bound on 6 of 6", "(100 % of the imposed q)",
+                   "q2/q = 1.000 | **yes**", "(dV12/dt)/q = n/a | not measured",
+                   "smallest Y90/dp = 1.7 | **NO**",
+                   "The run resolves an established flow: **no**"):
         assert needle in text, needle
     steps = pd.read_csv(tmp_path / "report" / "steps.csv", sep=";")
     assert list(steps["step"]) == [3, 4, 5, 6, 7, 8]
@@ -173,3 +177,19 @@ def test_write_demo_report_stand_in(tmp_path):
                                                          0.044])
     for name in ("profiles.png", "steps.png", "series.png", "UQChute_SpillwaySummary.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0, name
+
+
+@pytest.mark.parametrize("q2, rate, y90, ok", [
+    (0.91 * Q22, 0.049 * Q22, 0.08, (True, True, True)),      # all within
+    (0.89 * Q22, 0.0, 0.08, (False, True, True)),             # q2 10 % short: 11 % off
+    (Q22, -0.06 * Q22, 0.08, (True, False, True)),            # draining at 6 % of q
+    (Q22, 0.0, 0.079, (True, True, False)),                   # Y90 7.9 dp at dp 0.01
+])
+def test_flow_criteria_limits(q2, rate, y90, ok):
+    """Issue 16's criteria: q2 within 10 % of q, storage below 5 % of q, Y90 >= 8 dp."""
+    summary = pd.DataFrame({"quantity": ["q2", "dV12/dt"], "mean": [q2, rate]})
+    steps = pd.DataFrame({"step": [3, 4], "Y90 [m]": [y90, 0.1]})
+    c = flow_criteria(summary, steps, Q22, 0.01)
+    assert (c.q2_ok, c.storage_ok, c.y90_ok) == ok
+    assert c.all_ok == all(ok)
+    assert c.min_y90_dp == pytest.approx(y90 / 0.01)

@@ -174,3 +174,31 @@ def test_two_phase_chute_lid_keeps_the_air_a_band(tmp_path):
     on_chute = (air[:, 0] > edges[0, 0]) & (air[:, 0] < edges[-1, 0])
     z_pb = np.interp(air[on_chute, 0], edges[:, 0], edges[:, 1])
     assert np.all(air[on_chute, 2] - z_pb < 0.35)
+
+
+@pytest.mark.parametrize("name, extra", [("ucchute", {}),
+                                         ("steppedspillway", {"N": 5, "alpha": 45.0})])
+def test_prefill_fills_the_step_cavities(tmp_path, name, extra):
+    """prefill = "cavities": still water fills the N triangles l h / 2 between the step profile
+    and the pseudo-bottom (the lattice nodes inside them, less the bed line drawn over them);
+    "none" leaves the chute dry at t = 0."""
+    dp = 0.02
+    counts = {}
+    for mode in ("cavities", "none"):
+        paths, res = build(tmp_path / mode, name, dp=dp, prefill=mode, **extra)
+        spec = json.loads(paths["spillway"].read_text())
+        edges = np.array(spec["edges"])
+        fl = res.pset.ptype == ParticleType.FLUID
+        x = res.pset.pos[fl, 0]
+        step_l = edges[1, 0] - edges[0, 0]
+        step_h = edges[0, 1] - edges[1, 1]
+        x_crest_end = edges[0, 0] - step_l
+        counts[mode] = int(((x > x_crest_end + 1e-9) & (x < edges[-1, 0] + 0.5 * dp)).sum())
+    assert counts["none"] == 0
+    n_steps = len(edges)
+    area = n_steps * step_l * step_h / 2
+    # rasterised: the nodes of the triangles' interior; the bed line (riser and tread, one
+    # row each) takes about (l + h)/dp nodes of each step
+    lost = n_steps * (step_l + step_h) / dp
+    assert abs(counts["cavities"] * dp * dp - area) <= lost * dp * dp
+    assert counts["cavities"] * dp * dp > 0.5 * area
