@@ -337,6 +337,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     tty = progress is not None and progress.isatty()
     stop = _StopRequest()
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
 
     def write_part(k: int) -> None:
         nonlocal last_good, last_step
@@ -366,6 +367,9 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                 log.flush()
             next_out = next_output_time(st.time, cfg.time_out)
             wall0 = time.perf_counter()
+            # CPU seconds of the process (all its threads): on a shared machine the wall time
+            # depends on the other programs, the CPU time far less
+            cpu0 = time.process_time()
             last_progress = wall0
             while st.time < cfg.time_max:
                 if stop.signum is not None:
@@ -442,6 +446,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             raise RunFailed(message) from exc
         finally:
             wall_s = time.perf_counter() - wall0
+            cpu_s = time.process_time() - cpu0
             if tty:
                 print(file=progress, flush=True)
             steps = st.step - step_start
@@ -457,6 +462,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                 "time_simulated": st.time,
                 "time_max": cfg.time_max,
                 "wall_s": wall_s,
+                "cpu_s": cpu_s,
                 "compile_s": compile_s,
                 "particle_steps_per_s": particle_steps / wall_s if wall_s > 0 else 0.0,
                 "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,

@@ -30,13 +30,15 @@ from templates.study.runners import DEFAULT_COMMANDS, RunnerError, _stage, check
 
 TEMPLATE = "ucchute"
 CASE = "UQChute"
-#: default resolution: the flow over steps 3-8 is established within DEFAULT_TMAX (docs/demo.md)
-DEFAULT_DP = 0.01
-DEFAULT_TMAX = 4.0
+#: default resolution and run length: over the window DEFAULT_WINDOW_START..DEFAULT_TMAX the
+#: flow is established (q2 within 10 % of q, storage below 5 % of q) and Y90 spans >= 8 dp on
+#: steps 3-8 (docs/demo.md, measured)
+DEFAULT_DP = 0.007
+DEFAULT_TMAX = 5.0
 DEFAULT_TOUT = 0.05
 #: start of the averaging window [s]: from here on the default run's flow is established
 #: (storage between the sections below 5 % of q; docs/demo.md, measured)
-DEFAULT_WINDOW_START = 2.0
+DEFAULT_WINDOW_START = 3.0
 #: shortest averaging window [s] the fixed start leaves; a shorter run uses the detection
 MIN_WINDOW = 0.5
 #: fraction of the run averaged when the steady-window detection finds no steady tail

@@ -84,9 +84,10 @@ def test_outputs_and_exclusion(tmp_path):
                 "gravity", "features", "constants", "versions"):
         assert key in last.meta
     assert len(last.idp) == summary["particles_end"]
-    for key in ("particles", "steps", "time_simulated", "wall_s", "compile_s",
+    for key in ("particles", "steps", "time_simulated", "wall_s", "cpu_s", "compile_s",
                 "particle_steps_per_s", "peak_rss_bytes", "features"):
         assert key in summary
+    assert 0.0 < summary["cpu_s"]
 
 
 def test_min_fluid_stop(tmp_path):

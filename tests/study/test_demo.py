@@ -128,3 +128,34 @@ def test_demo_default_threads(tmp_path, monkeypatch, busy, threads, expect):
         run_demo(tmp_path / "d", threads=threads, commands=cmds, say=lines.append)
     assert expect in lines[0]
     assert any("load average 5.0" in line for line in lines) == (busy is not None)
+
+
+@pytest.mark.parametrize("tmax, window_start, expect", [
+    (5.0, 3.0, ["-steady:3:5.05"]),   # the measured window of the default case: fixed
+    (1.0, 3.0, []),                   # too short for it: the detection (no -steady first)
+    (5.0, None, []),                  # --window-start auto: the detection
+])
+def test_demo_window_start(tmp_path, monkeypatch, tmax, window_start, expect):
+    import json
+
+    log = tmp_path / "calls.log"
+    monkeypatch.setenv("FAKE_STAGE_LOG", str(log))
+    cmds = {s: [sys.executable, str(FAKE), s] for s in ("render", "gencase", "sphrun",
+                                                        "measuretool")}
+    with pytest.raises(DemoError):  # the fake measuretool writes no tables for the report
+        run_demo(tmp_path / "d", dp=0.02, tmax=tmax, threads=1, commands=cmds,
+                 say=lambda line: None, window_start=window_start, progress_every=0.05)
+    calls = [json.loads(line) for line in log.read_text().splitlines()]
+    first = next(c for c in calls if c[0] == "measuretool")
+    assert [a for a in first if a.startswith("-steady")] == expect
+
+
+def test_demo_window_start_option():
+    from templates.study.demo import DEFAULT_WINDOW_START, build_parser
+
+    p = build_parser()
+    assert p.parse_args([]).window_start == DEFAULT_WINDOW_START
+    assert p.parse_args(["--window-start", "auto"]).window_start is None
+    assert p.parse_args(["--window-start", "2.5"]).window_start == 2.5
+    with pytest.raises(SystemExit):
+        p.parse_args(["--window-start", "-1"])
