@@ -54,14 +54,11 @@ DSPH = np.array([(0.3, 1.85), (0.4, 2.36), (0.6, 3.55)])
 
 FIELDS = ["study", "label", "dp", "particles", "steps", "t_end", "wall_s", "cpu_s", "compile_s",
           "particle_steps_per_s", "err_ko", "err_mm", "err_dsph", "err_pbed", "umax",
-          "load_before", "load_after", "sets", "y90_dc", "v90_vc", "energy_ok_steps",
-          "continuity_ok_steps", "q2_mean_q", "q2_std_q"]
+          "load_before", "load_after", "sets"]
 
 #: Resolution of the options' runs (the coarser mid resolution: the machine is shared).
 OPTIONS_DP = 0.04
 STILL = {"length": 1.0, "depth": 0.5, "height": 0.6}
-#: The validation chute (template ``ucchute``, run Q22, single phase): simulated time.
-CHUTE_TMAX = 5.0
 
 
 def runs() -> list[dict]:
@@ -85,9 +82,6 @@ def runs() -> list[dict]:
     for layers in (1, 3):
         out.append(dict(study="stilltank", label=f"wall_layers{layers}", template="stilltank",
                         dp=0.04, sets={"wall_layers": layers}, t_end=2.0))
-    for dp in (0.03, 0.025, 0.02, 0.015):
-        out.append(dict(study="chute", label="base", template="ucchute", dp=dp, sets={},
-                        t_end=CHUTE_TMAX))
     # Order: cheap first, the finest dam breaks last.
     return sorted(out, key=lambda r: (r["dp"] < 0.02, r["study"] != "dambreak", -r["dp"]))
 
@@ -140,59 +134,8 @@ def stilltank_errors(data: Path, depth: float, t_from: float) -> dict:
     return {"err_pbed": abs(float(np.mean(ratios)) - 1.0), "umax": umax / math.sqrt(G * depth)}
 
 
-def run_chute(r: dict, workdir: Path) -> dict:
-    """The validation chute through ``stepsph demo`` (render, gencase, sphrun, measuretool
-    -spillway and its report, each a subprocess on one thread): cost from run.json and the
-    children's CPU time; accuracy as the mean over steps 3-8 of Y90/dc and V90/Vc, how many of
-    those steps pass the validation-data.md 3.4 checks (V90/Vc <= the frictionless bound, and
-    (Y90/dc)(V90/Vc) > 1), and the steadiness of the discharge at the chute foot (mean and
-    standard deviation of q2 over the report's averaging window, relative to the imposed q).
-    """
-    import json
-
-    import pandas as pd
-
-    from templates.study.report import SEP
-
-    load0 = os.getloadavg()[0]
-    out = workdir / "demo"
-    cpu0 = os.times()
-    subprocess.run([str(BIN / "stepsph"), "demo", "-o", str(out), "--dp", f"{r['dp']:g}",
-                    "--tmax", f"{r['t_end']:g}", "--threads", "1"], check=True,
-                   stdout=sys.stderr)
-    cpu1 = os.times()
-    run = json.loads((out / "out" / "run.json").read_text(encoding="utf-8"))
-    steps = pd.read_csv(out / "report" / "steps.csv", sep=SEP)
-    summ = pd.read_csv(next((out / "report").glob("*_SpillwaySummary.csv")), sep=SEP)
-    table = pd.read_csv(next((out / "report").glob("*_Spillway.csv")), sep=SEP)
-    q = float(r["sets"].get("q", 0.058))
-    # The report's window: measuretool's, or later when the flow reached the foot later
-    # (REPORT.md says which); the summary copied into the report is the one it used.
-    t0, t1 = float(summ["t_start [s]"].iloc[0]), float(summ["t_end [s]"].iloc[0])
-    t = table["Time [s]"].to_numpy()
-    q2 = table["q2"].to_numpy()[(t >= t0 - 1e-9) & (t <= t1 + 1e-9)]
-    row = {k: r[k] for k in ("study", "label", "dp", "t_end")}
-    row.update(particles=run["particles"], steps=run["steps"], wall_s=round(run["wall_s"], 2),
-               cpu_s=round(cpu1.children_user + cpu1.children_system
-                           - cpu0.children_user - cpu0.children_system, 2),
-               compile_s=round(run["compile_s"], 2),
-               particle_steps_per_s=round(run["particle_steps_per_s"]),
-               sets=f"tmax={r['t_end']:g} window={t0:.3g}-{t1:.3g}",
-               y90_dc=float(steps["Y90/dc"].mean()), v90_vc=float(steps["V90/Vc"].mean()),
-               energy_ok_steps=int(steps["energy ok"].astype(str).eq("True").sum()),
-               continuity_ok_steps=int(steps["continuity ok"].astype(str).eq("True").sum()),
-               q2_mean_q=float(np.mean(q2) / q) if len(q2) else float("nan"),
-               q2_std_q=float(np.std(q2) / q) if len(q2) else float("nan"))
-    row["load_before"] = round(load0, 2)
-    row["load_after"] = round(os.getloadavg()[0], 2)
-    return row
-
-
 def run_one(r: dict, workdir: Path) -> dict:
     from solver.run import run_case
-
-    if r["study"] == "chute":
-        return run_chute(r, workdir)
 
     load0 = os.getloadavg()[0]
     out = build(r["template"], r["dp"], r["sets"], workdir)
@@ -289,17 +232,9 @@ def report(csv_path: Path, png: Path | None) -> None:
         print(f"| still tank | {r['dp']:g} | {r['particles']:,.0f} | {r['steps']:,.0f} | "
               f"{r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['rate_cpu'] / 1e6:.3f} | bed p "
               f"{r['err_pbed'] * 100:.2f} %, umax {r['umax']:.4f} sqrt(gH) |")
-    ch = sorted([r for r in rows if r["study"] == "chute" and r["label"] == "base"],
-                key=lambda r: -r["dp"])
-    for r in ch:
-        print(f"| chute Q22 | {r['dp']:g} | {r['particles']:,.0f} | {r['steps']:,.0f} | "
-              f"{r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['rate_cpu'] / 1e6:.3f} | steps 3-8: "
-              f"Y90/dc {r['y90_dc']:.2f}, V90/Vc {r['v90_vc']:.2f}, energy ok "
-              f"{r['energy_ok_steps']:.0f}/6, continuity ok {r['continuity_ok_steps']:.0f}/6; "
-              f"q2 {r['q2_mean_q']:.2f} q, std {r['q2_std_q']:.2f} q ({r['sets']}) |")
     fits = {}
     for name, rs, err in (("dambreak", db, "err_dsph"), ("dambreak K&O", db, "err_ko"),
-                          ("stilltank", st, "err_pbed"), ("chute q2 std", ch, "q2_std_q")):
+                          ("stilltank", st, "err_pbed")):
         if len(rs) >= 3:
             dp = np.array([r["dp"] for r in rs])
             fits[name] = dict(order=fit_power(dp, [r[err] for r in rs]),
@@ -341,16 +276,16 @@ def report(csv_path: Path, png: Path | None) -> None:
           f"(2 cores); total wall {sum(r['wall_s'] for r in rows):.0f} s, CPU "
           f"{sum(r['cpu_s'] for r in rows):.0f} s")
     if png:
-        plot(db, st, opts, png, ch)
+        plot(db, st, opts, png)
 
 
-def plot(db, st, opts, png: Path, ch=()) -> None:
+def plot(db, st, opts, png: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(1, 3 if ch else 2, figsize=(16 if ch else 11, 4.2))
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     ax = axs[0]
     for err, lab, m in (("err_ko", "vs Koshizuka & Oka", "o-"),
                         ("err_mm", "vs Martin & Moyce", "s-"),
@@ -381,19 +316,6 @@ def plot(db, st, opts, png: Path, ch=()) -> None:
     ax.set_ylabel("error (%)")
     ax.set_title("still tank 1 x 0.5 m to t = 1 s")
     ax.legend(fontsize=8)
-    if ch:
-        ax = axs[2]
-        cpu = [r["cpu_s"] for r in ch]
-        ax.semilogx(cpu, [r["y90_dc"] for r in ch], "o-", label="Y90/dc (steps 3-8)")
-        ax.semilogx(cpu, [r["v90_vc"] for r in ch], "s-", label="V90/Vc (steps 3-8)")
-        ax.semilogx(cpu, [r["q2_std_q"] for r in ch], "^-", label="std(q2)/q (steadiness)")
-        ax.semilogx(cpu, [r["q2_mean_q"] for r in ch], "v-", label="mean(q2)/q")
-        for r in ch:
-            ax.annotate(f"dp {r['dp']:g}", (r["cpu_s"], r["v90_vc"]), fontsize=7,
-                        textcoords="offset points", xytext=(4, 4))
-        ax.set_xlabel("CPU time, 1 thread (s)")
-        ax.set_title(f"UQ chute Q22 (single phase) to t = {ch[0]['t_end']:g} s")
-        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     print(f"wrote {png}")
@@ -402,7 +324,7 @@ def plot(db, st, opts, png: Path, ch=()) -> None:
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--csv", type=Path, default=Path("docs/accuracy-cost.csv"))
-    p.add_argument("--only", choices=["dambreak", "stilltank", "chute"], default=None)
+    p.add_argument("--only", choices=["dambreak", "stilltank"], default=None)
     p.add_argument("--report", action="store_true", help="fit and print from the CSV only")
     p.add_argument("--png", type=Path, default=None)
     args = p.parse_args(argv)
