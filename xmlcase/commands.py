@@ -4,8 +4,9 @@ Supported (GenCase vocabulary): ``setmkfluid``, ``setmkbound``, ``setmkvoid``, `
 ``setshapemode`` (accepted, only affects ``shapeout``), ``move``, ``rotate``, ``scale``,
 ``matrixreset``, ``matrixstack`` (``mode="push|pop"``), ``drawbox`` (``boxfill`` solid/all/faces),
 ``drawpolygon``, ``drawline``/``drawlines``, ``drawpoint``/``drawpoints``, ``drawprism``,
-``drawextrude``, ``fillbox``, ``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/
-``setvar``. Every other GenCase command is refused with a clear error (see :data:`REFUSED`).
+``drawextrude``, ``drawbeach`` (a drawprism from y = 0 to the points' y), ``fillbox``,
+``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/``setvar``. Every other
+GenCase command is refused with a clear error (see :data:`REFUSED`).
 
 stepsph extension: ``<fillair mk="K">`` (optionally with ``<point>`` and ``<size>``/``<endpoint>``
 children) turns every node still void in the drawing box (or in that box) into fluid of the air
@@ -213,7 +214,7 @@ SUPPORTED = (
     "runlist", "newvar", "newvarcte", "setvar", "fillair", "rotateline", "matrixsave",
     "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
     "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint", "drawfilestl", "drawfilevtk",
-    "drawfileply",
+    "drawfileply", "drawbeach",
     *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert",
       "setboxlimitmode", "setmknextbound", "setmknextauto", "dpctessave", "varssave",
       "varsload"),
@@ -229,7 +230,7 @@ WARN_IGNORED = frozenset({"setboxlimitmode", "setmknextbound", "setmknextauto"})
 REFUSED = (
     "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
     "drawtrianglesstrip", "drawtrianglesfan", "drawtriangles", "drawfigure", "drawpyramid",
-    "drawbeach", "drawellipsoid", "drawwave", "drawfilevtm", "drawfilecsv", "drawbathymetry",
+    "drawellipsoid", "drawwave", "drawfilevtm", "drawfilecsv", "drawbathymetry",
     "fillfigure", "fillprism", "clipdomain", "clipplane", "clipbox", "abort", "newvarstr",
 )
 #: Attributes GenCase ignores on every command (names for the user, comments, mDBC hints)
@@ -585,6 +586,19 @@ def parse_commands(
                 raise r.error(c, f"drawprism has an odd number of points ({len(pts)})",
                               expected="base points followed by as many top points")
             names = tuple(range(1, len(pts) // 2 + 3))  # 1 base, 2 top, 3 + k side k
+            mask = frozenset(names) - _face_mask(r, c, names)  # type: ignore[arg-type]
+            out.append(DrawPrism(line, pts, mask))  # type: ignore[arg-type]
+        elif tag == "drawbeach":
+            # GenCase's beach: the profile (x, z) swept from y = 0 to the points' y, drawn as
+            # the drawprism of base (x, 0, z) and top (x, y, z) with its face mask (GenCase
+            # v5.0.229 gives the same particles for both)
+            r.check_attrs(c, {"mask"})
+            top = _points(r, c, 3)
+            if len({p[1] for p in top}) != 1:
+                raise r.error(c, "drawbeach points have different y",
+                              expected="every <point> with the same y (the beach's width)")
+            pts = tuple((x, 0.0, z) for x, _, z in top) + top
+            names = tuple(range(1, len(top) + 3))
             mask = frozenset(names) - _face_mask(r, c, names)  # type: ignore[arg-type]
             out.append(DrawPrism(line, pts, mask))  # type: ignore[arg-type]
         elif tag == "drawextrude":

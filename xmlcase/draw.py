@@ -37,12 +37,15 @@ from xmlcase.commands import (
 from xmlcase.lattice import (
     BOUND,
     FLUID,
+    LINE_REACH,
     TOL,
     VOID,
     DrawError,
     Lattice,
     points_in_polygon,
+    polygon_frame,
     select_extrusion,
+    select_faces,
     select_line,
     select_polygon,
 )
@@ -263,7 +266,9 @@ class Drawer:
         elif cmd.op == "scale":
             st.matrix = st.matrix @ np.diag([*cmd.vec, 1.0])
         elif cmd.op == "rotate":
-            rot = _rotation(cmd.angle, cmd.vec)
+            # GenCase turns a positive angle clockwise seen from the tip of the axis (v5.0.229:
+            # rotate ang=40 about +z takes the x axis to (cos 40, -sin 40, 0))
+            rot = _rotation(-cmd.angle, cmd.vec)
             if cmd.center != (0.0, 0.0, 0.0):  # rotateline: about an axis through center
                 t, back = np.eye(4), np.eye(4)
                 t[:3, 3] = cmd.center
@@ -375,97 +380,118 @@ class Drawer:
         scale = np.linalg.norm(st.matrix[:3, :3], axis=0)  # world length of local unit axes
         tol = TOL * lat.dp / scale
         lo_l, hi_l = p0, p0 + size
-        # full mode: the box and its surface layer, nodes within dp/2 outside, as for an
-        # axis-aligned box (whose corners go to the nearest node)
-        grow = half * (1 + TOL) / scale if st.mode == "full" else tol
-        inside = np.all((q >= lo_l - grow) & (q <= hi_l + grow), axis=1)
-        if solid:
-            self.lat.assign_mask(block, inside.reshape(shape), st.state, st.mk)
+        inside = np.all((q >= lo_l - tol) & (q <= hi_l + tol), axis=1).reshape(shape)
+        if solid and st.mode == "solid":
+            # GenCase's solid mode of a rotated box is not reproduced (it keeps fewer nodes
+            # than these): the nodes inside the box
+            self.lat.assign_mask(block, inside, st.state, st.mk)
             return
-        mask = np.zeros(len(q), dtype=bool)
-        for f in faces:
+        # the faces (all six for a full box): each face a planar quad drawn as two triangles
+        # by select_faces; full mode adds the nodes inside (GenCase v5.0.229: a box
+        # 1 x 0.3 x 0.2 at dp 0.1 turned 40 degrees about z gives 135 nodes)
+        tris = []
+        for f in sorted(faces or _FACE_AXIS):
             ax, side = _FACE_AXIS[f]
-            plane = hi_l[ax] if side else lo_l[ax]
-            d = (q[:, ax] - plane) * scale[ax]  # world distance (orthogonal transforms)
-            other = [a for a in range(3) if a != ax]
-            ok = (d >= -half * (1 + TOL)) & (d < half * (1 - TOL))
-            for a in other:
-                ok &= (q[:, a] >= lo_l[a] - tol[a]) & (q[:, a] <= hi_l[a] + tol[a])
-            mask |= ok
-        self.lat.assign_mask(block, mask.reshape(shape), st.state, st.mk)
+            b1, b2 = (1 << a for a in range(3) if a != ax)
+            c0 = side << ax
+            quad = corners[[c0, c0 | b1, c0 | b1 | b2, c0 | b2]]
+            tris += [quad[[0, 1, 2]], quad[[0, 2, 3]]]
+        if solid:
+            self.lat.assign_mask(block, inside, st.state, st.mk)
+        self._sel(select_faces(lat, np.array(tris)))
+
+    def _round_shape(self, pts: np.ndarray, radius: float) -> tuple[np.ndarray, float, float]:
+        """GenCase's round shapes sit on the lattice: the points go to their nearest nodes (the
+        y of a 2-D case kept), the radius to a whole number of dp for the surface layer; the
+        solid keeps the radius as given. Returns (points, surface radius, solid radius)."""
+        lat = self.lat
+        snapped = lat.origin + np.floor((pts - lat.origin) / lat.dp + 0.5) * lat.dp
+        if lat.dim == 2:
+            snapped[:, 1] = pts[:, 1]
+        return snapped, math.floor(radius / lat.dp + 0.5) * lat.dp, radius
 
     def _sphere(self, cmd: DrawSphere) -> None:
-        """Ball: nodes with ``|p - c| <= r``; face mode: the layer ``r - dp/2 <= |p - c| <
-        r + dp/2``."""
+        """Ball (solid: ``|p - c| <= r``), its surface layer (face: ``| |p - c| - R | < 0.6
+        dp``) or both (full: ``|p - c| < R + 0.6 dp``), with the centre ``c`` on its nearest
+        node and ``R`` the radius rounded to whole dp (GenCase v5.0.229: centre 0.509, radius
+        0.486 at dp 0.02 gives 8810 face, 62525 full and 60245 solid nodes)."""
         lat = self.lat
-        c = _apply(self.st.matrix, [cmd.center])[0]
+        c0 = _apply(self.st.matrix, [cmd.center])[0]
         scale = float(np.cbrt(abs(np.linalg.det(self.st.matrix[:3, :3]))))
-        rad = cmd.radius * scale
-        self._check_inside(np.stack([c - rad, c + rad]), "drawsphere")
-        block = lat.bbox_block(np.stack([c - rad, c + rad]), 0.5 * lat.dp)
+        self._check_inside(np.stack([c0 - cmd.radius * scale, c0 + cmd.radius * scale]),
+                           "drawsphere")
+        cs, rad, solid_rad = self._round_shape(c0[None, :], cmd.radius * scale)
+        c = cs[0]
+        reach = LINE_REACH * lat.dp
+        ext = max(rad, solid_rad) + reach
+        block = lat.bbox_block(np.stack([c - ext, c + ext]), 0.0)
         if block is None:
             return
-        p = lat.block_points(block)
-        d = np.linalg.norm(p - c, axis=-1)
-        half = 0.5 * lat.dp
+        d = np.linalg.norm(lat.block_points(block) - c, axis=-1)
         if self.st.mode == "face":
-            mask = (d >= rad - half * (1 + TOL)) & (d < rad + half * (1 - TOL))
+            mask = np.abs(d - rad) < reach
         elif self.st.mode == "full":
-            # full: the ball and its surface layer, nodes within dp/2 outside (r = 5 dp gives
-            # 739 nodes, a ball of 5.5 dp; GenCase v5.0.229)
-            mask = d <= rad + half * (1 + TOL)
+            mask = (d < rad + reach) | (d <= solid_rad * (1 + TOL))
         else:
-            mask = d <= rad + TOL * lat.dp
+            mask = d <= solid_rad * (1 + TOL)
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
     def _cylinder(self, cmd: DrawCylinder) -> None:
-        """Solid cylinder (full/solid, nothing masked) or its faces: the side layer within dp/2
-        of the radius, caps one layer thick at each end."""
+        """Solid cylinder (full/solid, nothing masked) or its faces, with the axis ends on their
+        nearest nodes and the radius R rounded to whole dp for the surfaces, as
+        :meth:`_sphere`: the side is the layer ``|radial - R| < 0.6 dp`` between the ends, a
+        cap the disc ``radial < R + 0.6 dp`` within 0.6 dp of its end plane; full mode is the
+        solid and its surface layer (GenCase v5.0.229: radius 5 dp, length 10 dp gives 1067
+        full, 518 face nodes and 457 without the bottom)."""
         lat = self.lat
-        p1, p2 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        ends0 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
+        r0 = cmd.radius * scale
+        self._check_inside(np.concatenate([ends0 - r0, ends0 + r0]), "drawcylinder")
+        (p1, p2), rad, solid_rad = self._round_shape(ends0, r0)
         axis = p2 - p1
         length = float(np.linalg.norm(axis))
         if length == 0:
             raise DrawError("drawcylinder: the two points coincide")
         ea = axis / length
-        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
-        rad = cmd.radius * scale
-        ends = np.stack([p1 - rad, p1 + rad, p2 - rad, p2 + rad])
-        self._check_inside(ends, "drawcylinder")
-        half = 0.5 * lat.dp
-        block = lat.bbox_block(ends, half)
+        reach = LINE_REACH * lat.dp
+        ext = max(rad, solid_rad) + reach
+        block = lat.bbox_block(np.stack([p1 - ext, p1 + ext, p2 - ext, p2 + ext]), 0.0)
         if block is None:
             return
         q = lat.block_points(block) - p1
         t = q @ ea
         radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
         tol = TOL * lat.dp
+        along = (t >= -tol) & (t <= length + tol)
         solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
+        mask = np.zeros(t.shape, dtype=bool)
         if solid:
-            # full: the cylinder and its surface layer (radius + dp/2: r = 5 dp, length 10 dp
-            # gives 11 x 97 = 1067 nodes; GenCase v5.0.229)
-            grow = half * (1 + TOL) if self.st.mode == "full" else tol
-            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + grow)
-        else:
-            mask = np.zeros(t.shape, dtype=bool)
-            if "side" in cmd.faces:
-                mask |= ((t >= -tol) & (t <= length + tol) & (radial >= rad - half * (1 + TOL))
-                         & (radial < rad + half * (1 - TOL)))
-            for face, t0 in (("bottom", 0.0), ("top", length)):
-                if face in cmd.faces:
-                    mask |= ((t - t0 >= -half * (1 + TOL)) & (t - t0 < half * (1 - TOL))
-                             & (radial <= rad + tol))
+            mask |= along & (radial <= solid_rad * (1 + TOL))
+            if self.st.mode == "solid":
+                lat.assign_mask(block, mask, self.st.state, self.st.mk)
+                return
+        if solid or "side" in cmd.faces:
+            mask |= along & (np.abs(radial - rad) < reach)
+        for face, t0 in (("bottom", 0.0), ("top", length)):
+            if solid or face in cmd.faces:
+                mask |= (np.abs(t - t0) < reach) & (radial < rad + reach)
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
     def _mesh(self, cmd: DrawFile) -> None:
-        """Triangles of a mesh file as surfaces: per triangle the nodes with signed distance
-        ``-dp/2 <= d < dp/2`` to its plane whose projection lies within dp/2 of the triangle
-        (a closed cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase
-        v5.0.229)."""
+        """Triangles of a mesh file as surfaces (:meth:`_triangles`; a closed cube 0.02..0.52
+        at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase v5.0.229)."""
         tri = _mesh_triangles(cmd)
         tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
-        lat = self.lat
         self._check_inside(tri.reshape(-1, 3), cmd.path.name)
+        self._triangles(tri)
+
+    def _triangles(self, tri: np.ndarray) -> None:
+        """Draw triangles (n, 3, 3) as surfaces: per triangle the nodes with signed distance
+        ``-w <= d < w`` to its plane, ``w = |n|_1 dp/2`` (the nodes whose cell the plane
+        crosses, so a sloped face is one node thick along every axis: a ramp z = 0.3 x, 1 x 1,
+        gives 11 x 14 nodes), whose projection lies within dp/2 of the triangle."""
+        lat = self.lat
         half = 0.5 * lat.dp
         for t in tri:
             n = np.cross(t[1] - t[0], t[2] - t[0])
@@ -478,8 +504,6 @@ class Drawer:
                 continue
             q = lat.block_points(block).reshape(-1, 3) - t[0]
             d = q @ n
-            # the nodes whose cell the plane crosses: |d| < dp/2 |n|_1, so a sloped face is
-            # one node thick along every axis (a ramp z = 0.3 x, 1 x 1, gives 11 x 14 nodes)
             w = half * float(np.abs(n).sum())
             sel = (d >= -w * (1 + TOL)) & (d < w * (1 - TOL))
             idx = np.nonzero(sel)[0]
@@ -566,10 +590,35 @@ class Drawer:
                 for a, b in ((k, (k + 1) % m), (m + k, m + (k + 1) % m), (k, m + k)):
                     self._sel(select_line(self.lat, pts[a], pts[b]))
             return
-        faces = {"base": 1 not in cmd.mask, "top": 2 not in cmd.mask}
-        faces.update({f"side{k}": (k + 3) not in cmd.mask for k in range(m)})
         solid = self.st.mode in ("full", "solid") and not cmd.mask
-        self._sel(select_extrusion(self.lat, base, vec, solid=solid, faces=faces))
+        inside = None
+        if solid and float(vec @ polygon_frame(base)[1]) > 0:
+            inside = select_extrusion(self.lat, base, vec, solid=True, faces={})
+        if solid and self.st.mode == "solid":
+            # solid mode: the nodes strictly inside (GenCase v5.0.229: the prism of the right
+            # triangle 0..1 in x-y, z 0..1, at dp 0.1 gives 9 x 36 = 324 nodes)
+            if inside is not None:
+                tri = []
+                for q in quads:
+                    tri += [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+                on = select_faces(self.lat, pts[np.array(tri)], [base, top],
+                                  reach=TOL * self.lat.dp, snap=False)
+                block, mask = inside
+                if on is not None:
+                    full = np.zeros(self.lat.shape, dtype=bool)
+                    full[on[0]] = on[1]
+                    mask = mask & ~full[block]
+                self._sel((block, mask))
+            return
+        self._sel(inside)
+        # the faces not masked (all of them around a full prism): GenCase's planar faces,
+        # corners on their nearest nodes and the nodes within 0.6 dp (select_faces)
+        keep = []
+        for k, q in enumerate(quads):
+            if k + 3 not in cmd.mask:
+                keep += [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+        caps = [poly for f, poly in ((1, base), (2, top)) if f not in cmd.mask]
+        self._sel(select_faces(self.lat, pts[np.array(keep, dtype=int).reshape(-1, 3)], caps))
 
     def _extrude(self, cmd: DrawExtrude) -> None:
         pts = _apply(self.st.matrix, cmd.points)

@@ -12,7 +12,8 @@ Node selection rules (closed intervals with a relative tolerance of 1e-6 dp):
 * planar faces: the one layer of nodes with ``-dp/2 <= d < dp/2`` (``d`` the signed distance to
   the face plane) whose projection lies on the face, so a face that is on the lattice selects
   exactly its nodes and any other face one digital layer;
-* lines: nodes within ``dp/2`` of the segment (a digital line that blocks face-connected fills).
+* lines: nodes within 0.6 dp of the segment between the nodes nearest its ends (GenCase's
+  digital line, which blocks face-connected fills).
 """
 
 from __future__ import annotations
@@ -198,15 +199,100 @@ def segment_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(q - (a + t[:, None] * ab), axis=1)
 
 
+#: A drawn line takes the nodes within this many dp of it (GenCase v5.0.229: lines of 0.01 dp
+#: steps of slope keep every node at distance <= 0.598 dp and none at >= 0.602 dp, 2-D and 3-D)
+LINE_REACH = 0.6
+
+
 def select_line(lat: Lattice, a: np.ndarray, b: np.ndarray):
-    """(block, mask) of the digital line ``a``-``b`` (nodes within dp/2 of the segment)."""
-    half = 0.5 * lat.dp
-    block = lat.bbox_block(np.stack([a, b]), half)
+    """(block, mask) of the digital line ``a``-``b``, as GenCase draws it: both ends go to their
+    nearest node, then every node within :data:`LINE_REACH` dp of the segment between those
+    nodes is taken (GenCase v5.0.229: ``(0, 0)-(1, 0.37)`` at dp 0.1 gives the 15 nodes of the
+    line to ``(1, 0.4)``)."""
+    ends = snap_to_nodes(lat, np.stack([a, b]))
+    reach = LINE_REACH * lat.dp
+    block = lat.bbox_block(ends, reach)
     if block is None:
         return None
     p = lat.block_points(block)
-    d = segment_distance(p.reshape(-1, 3), a, b).reshape(p.shape[:-1])
-    return block, d <= half * (1 + TOL)
+    d = segment_distance(p.reshape(-1, 3), ends[0], ends[1]).reshape(p.shape[:-1])
+    return block, d < reach
+
+
+def snap_to_nodes(lat: Lattice, pts: np.ndarray, *, keep_y: bool = False) -> np.ndarray:
+    """``pts`` (m, 3) moved to their nearest lattice nodes: in a 2-D case onto its plane, or
+    with ``keep_y`` keeping their y (faces that cross the plane)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    out = lat.origin + np.floor((pts - lat.origin) / lat.dp + 0.5) * lat.dp
+    if lat.dim == 2:
+        out[:, 1] = pts[:, 1] if keep_y else lat.origin[1]
+    return out
+
+
+def triangle_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance of points ``q`` (m, 3) to the triangle ``a b c`` (its plane where the foot lies
+    inside it, else its nearest edge)."""
+    n = np.cross(b - a, c - a)
+    area2 = float(n @ n)
+    edges = np.min([segment_distance(q, a, b), segment_distance(q, b, c),
+                    segment_distance(q, c, a)], axis=0)
+    if area2 == 0:
+        return edges
+    rel = q - a
+    d = rel @ n / math.sqrt(area2)
+    # barycentric signs of the foot of each point: inside when all three agree with n
+    s1 = np.cross(b - a, rel) @ n
+    s2 = np.cross(c - b, q - b) @ n
+    s3 = np.cross(a - c, q - c) @ n
+    inside = (s1 >= 0) & (s2 >= 0) & (s3 >= 0)
+    return np.where(inside, np.abs(d), edges)
+
+
+def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (), *,
+                 reach: float | None = None, snap: bool = True):
+    """(block, mask) of planar faces, as GenCase draws the faces of turned boxes and prisms:
+    the corners go to their nearest nodes, then every node within :data:`LINE_REACH` dp of a
+    face is taken (GenCase v5.0.229: the side faces of a box 0.05 x 0.21 turned 40 degrees
+    about z at dp 0.005 are the digital lines of :func:`select_line` on every layer, 120 nodes
+    each). ``tri`` holds triangles (n, 3, 3), ``polys`` planar polygons (m, 3) taken whole (a
+    fan of triangles would cover the outside of a concave one). Zero-area faces draw nothing;
+    in a 2-D case a face parallel to the plane is drawn only on it. ``reach`` (world units)
+    and ``snap=False`` select the nodes on the faces as given instead."""
+    tri = np.asarray(tri, dtype=np.float64).reshape(-1, 3, 3)
+    faces = [t for t in tri] + [np.asarray(p, dtype=np.float64) for p in polys]
+    if snap:
+        faces = [snap_to_nodes(lat, f, keep_y=True) for f in faces]
+    if reach is None:
+        reach = LINE_REACH * lat.dp
+    if not faces:
+        return None
+    block = lat.bbox_block(np.concatenate(faces), reach)
+    if block is None:
+        return None
+    p = lat.block_points(block)
+    q = p.reshape(-1, 3)
+    mask = np.zeros(len(q), dtype=bool)
+    for f in faces:
+        try:
+            o, n, u, v = polygon_frame(f)
+        except DrawError:
+            continue  # zero area: GenCase draws nothing
+        if lat.dim == 2 and abs(n[1]) > 1 - 1e-9 and abs(f[0, 1] - lat.origin[1]) > TOL * lat.dp:
+            continue
+        if len(f) == 3:
+            mask |= triangle_distance(q, *f) < reach
+            continue
+        rel = q - o
+        near = np.abs(rel @ n) < reach
+        idx = np.nonzero(near)[0]
+        poly2 = np.stack([(f - o) @ u, (f - o) @ v], axis=1)
+        inside = np.zeros(len(q), dtype=bool)
+        inside[idx] = points_in_polygon(np.stack([rel[idx] @ u, rel[idx] @ v], axis=1), poly2,
+                                        0.0)
+        for k in range(len(f)):
+            inside |= segment_distance(q, f[k], f[(k + 1) % len(f)]) < reach
+        mask |= inside
+    return block, mask.reshape(p.shape[:-1])
 
 
 def select_polygon(lat: Lattice, pts: np.ndarray):

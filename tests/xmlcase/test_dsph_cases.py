@@ -55,10 +55,10 @@ GENCASE = {
 }
 #: files whose counts differ from GenCase's today (what differs, for whoever picks it up)
 DIFFERENT = {
-    "flexstruc_CaseTurekHronFSI2_DBC_Def.xml": "drawcylinder faces (mk 12: 1124, GenCase 1131)",
-    "flexstruc_CaseTurekHronFSI2_mDBC_Def.xml": "drawcylinder faces (mk 12: 1124, GenCase 1131)",
-    "v50_RedrawSimple_Def.xml": "drawline rasterisation (mk 10: 137, GenCase 157)",
-    "v50_RotatedBox_Def.xml": "faces of a rotated box (mk 6: 824, GenCase 960)",
+    "flexstruc_CaseTurekHronFSI2_DBC_Def.xml": "the cylinder is drawn in GenCase's free drawing "
+    "mode (setfrdrawmode: off-lattice rings; mk 12: 1124, GenCase 1131)",
+    "flexstruc_CaseTurekHronFSI2_mDBC_Def.xml": "the cylinder is drawn in GenCase's free "
+    "drawing mode (setfrdrawmode: off-lattice rings; mk 12: 1124, GenCase 1131)",
 }
 #: the one file too big for the suite at its own dp: run at -dp:0.03 (accepted, not counted)
 COARSE = {"flexstruc_CaseDambreak3D_FSI_Def.xml": 0.03}

@@ -205,11 +205,19 @@ def test_drawextrude_profile_surface_3d(tmp_path):
 
 
 def test_drawprism_solid_is_extruded_triangle(tmp_path):
-    pts = [(0, 0, 0), (1, 0, 0), (0, 0, 1), (0, 0.5, 0), (1, 0.5, 0), (0, 0.5, 1)]
+    # base points in right-handed order about the sweep (the top along the base's normal)
+    pts = [(0, 0, 0), (0, 0, 1), (1, 0, 0), (0, 0.5, 0), (0, 0.5, 1), (1, 0.5, 0)]
     cmds = '<setmkfluid mk="0" /><drawprism>' + "".join(
         f'<point x="{x}" y="{y}" z="{z}" />' for x, y, z in pts) + "</drawprism>"
     p = write_case(tmp_path, cmds, pmin="-1 -1 -1", pmax="2 2 2")
     assert gen(p).pset.n == 66 * 6
+    # the other order draws the faces only: the two end triangles (66 nodes each) and, on the
+    # 4 layers between, the triangle's outline (3 x 11 - 3 = 30): 132 + 120 = 252, as
+    # GenCase v5.0.229 gives
+    pts = pts[:1] + pts[2:3] + pts[1:2] + pts[3:4] + pts[5:6] + pts[4:5]
+    cmds = '<setmkfluid mk="0" /><drawprism>' + "".join(
+        f'<point x="{x}" y="{y}" z="{z}" />' for x, y, z in pts) + "</drawprism>"
+    assert gen(write_case(tmp_path, cmds, pmin="-1 -1 -1", pmax="2 2 2")).pset.n == 252
 
 
 def test_mk_numbering_and_order(tmp_path):

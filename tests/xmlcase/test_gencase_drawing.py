@@ -5,8 +5,9 @@ Every expected count is a "GenCase v5.0.229 count": the GenCase binary of DualSP
 -1 + k dp; 3-D: -1..2). ``full`` is set first by the test helper. The rules they pin: a shape in
 ``full`` mode takes the nodes within dp/2 outside it (boxes: corners to the nearest node,
 half-way up), ``solid`` mode the nodes more than dp/2 inside, ``face`` the layer between;
-fillbox and redrawbox take a box's inner nodes. Cases stepsph does not reproduce yet are
-``xfail(strict=True)``.
+fillbox and redrawbox take a box's inner nodes. Lines, the faces of turned boxes and the
+surfaces of spheres and cylinders put their points on the nearest nodes and take the nodes
+within 0.6 dp.
 """
 
 from __future__ import annotations
@@ -22,6 +23,20 @@ PRISM = ('<point x="0" y="0" z="0"/><point x="1" y="0" z="0"/><point x="0" y="1"
          '<point x="0" y="0" z="1"/><point x="1" y="0" z="1"/><point x="0" y="1" z="1"/>')
 CYL = '<point x="0.5" y="0" z="0.5"/><point x="0.5" y="1" z="0.5"/>'
 SPHERE = '<drawsphere radius="0.5"><point x="0.5" y="0.5" z="0.5"/></drawsphere>'
+SPHERE_OFF = '<drawsphere radius="0.46"><point x="0.53" y="0.5" z="0.47"/></drawsphere>'
+
+BEACH = [(0, 1), (0.5, 0), (1.5, 0)]
+THIN = [(-0.01, 0.3), (0, 0.3), (0, 0), (0.45, 0), (0.45, 0.02), (0.48, 0.02), (0.48, 0),
+        (0.8, 0), (0.8, -0.01), (-0.01, -0.01)]
+
+
+def _pts(xz, y: float) -> str:
+    return "".join(f'<point x="{x}" y="{y}" z="{z}"/>' for x, z in xz)
+
+
+def _prism(xz, y: float) -> str:
+    """The drawprism from y = 0 to ``y`` of an x-z profile."""
+    return _pts(xz, 0) + _pts(xz, y)
 
 
 def _box(point: str, size: str, fill: str = "solid", extra: str = "") -> str:
@@ -94,11 +109,8 @@ CASES = {
                    + '<setmkfluid mk="0"/>' + _box("0 -1 0.1", "1 2 0.5")
                    + '<setmkbound mk="3"/><redrawnear times="2" targettp="fluid" bordertp="bound"'
                    ' bordermk="0"/>', {}, {10: 11, 13: 11, 1: 55}),
-    "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
-                 {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
-}
-#: GenCase's counts for what stepsph does not place as GenCase does yet
-DIFFERENT = {
+    # round shapes: centre and axis ends on their nearest nodes, the surface radius rounded to
+    # whole dp, the surface layer |d - R| < 0.6 dp
     "sphere_face": ('<setdrawmode mode="face"/><setmkfluid mk="0"/>' + SPHERE, B3, {1: 374}),
     "cylinder_face": ('<setdrawmode mode="face"/><setmkbound mk="0"/><drawcylinder '
                       'radius="0.5">' + CYL + "</drawcylinder>", {**B3, "c0": 10}, {10: 518}),
@@ -109,6 +121,41 @@ DIFFERENT = {
                    {1: 133}),
     "drawline": ('<setmkbound mk="0"/><drawline><point x="0" y="0" z="0"/><point x="1" y="0" '
                  'z="0.37"/></drawline>', {"c0": 10}, {10: 15}),
+    "sphere_off_node_face": ('<setdrawmode mode="face"/><setmkfluid mk="0"/>' + SPHERE_OFF, B3,
+                             {1: 374}),
+    "sphere_off_node_solid": ('<setdrawmode mode="solid"/><setmkfluid mk="0"/>' + SPHERE_OFF, B3,
+                              {1: 437}),
+    "cylinder_off_node_face": ('<setdrawmode mode="face"/><setmkfluid mk="0"/><drawcylinder '
+                               'radius="0.37"><point x="0.53" y="0.02" z="0.47"/><point x="0.53" '
+                               'y="0.77" z="0.47"/></drawcylinder>', B3, {1: 362}),
+    # faces of a turned box: corners on their nearest nodes, nodes within 0.6 dp of the faces
+    "rotated_box_faces": ('<setmkbound mk="0"/><rotate ang="40" x="0" y="0" z="1"/>'
+                          + _box("0 0 0", "1 0.3 0.2", "left|right|front|back"),
+                          {**B3, "c0": 10}, {10: 87}),
+    "rotated_box_full": ('<setmkfluid mk="0"/><rotate ang="40" x="0" y="0" z="1"/>'
+                         + _box("0 0 0", "1 0.3 0.2"), B3, {1: 135}),
+    # prisms: the faces as turned box faces; the inside only when the top lies along the
+    # base's normal (right-handed point order), solid mode strictly inside
+    "prism_solid_mode": ('<setdrawmode mode="solid"/><setmkfluid mk="0"/><drawprism>' + PRISM
+                         + "</drawprism>", B3, {1: 324}),
+    "prism_sloped_faces": ('<setmkbound mk="0"/><drawprism>' + _prism(BEACH[::-1], 0.5)
+                           + "</drawprism>", {**B3, "c0": 10}, {10: 456}),
+    "prism_left_handed": ('<setmkbound mk="0"/><drawprism>' + _prism(BEACH, 0.5) + "</drawprism>",
+                          {**B3, "c0": 10}, {10: 344}),
+    # drawbeach: the drawprism from y = 0 to the points' y, same face numbers
+    "beach3d": ('<setmkbound mk="0"/><drawbeach>' + _pts(BEACH, 0.5) + "</drawbeach>",
+                {**B3, "c0": 10}, {10: 344}),
+    "beach3d_mask": ('<setmkbound mk="0"/><drawbeach mask="1|2">' + _pts(BEACH, 0.5)
+                     + "</drawbeach>", {**B3, "c0": 10}, {10: 288}),
+    "beach2d": ('<setmkbound mk="0"/><drawbeach>' + _pts(BEACH, 0.5) + "</drawbeach>",
+                {"c0": 10}, {10: 76}),
+    "beach2d_mask1": ('<setmkbound mk="0"/><drawbeach mask="1">' + _pts(BEACH, 0.5)
+                      + "</drawbeach>", {"c0": 10}, {10: 48}),
+    # a concave profile 0.01 thick at dp 0.1: only its outline's nodes
+    "beach2d_thin": ('<setmkbound mk="0"/><drawbeach>' + _pts(THIN, 0.4) + "</drawbeach>",
+                     {"c0": 10}, {10: 12}),
+    "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
+                 {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
 }
 
 
@@ -120,13 +167,6 @@ def _counts(tmp_path, cmds, kw):
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_drawing_matches_gencase(tmp_path, name):
     cmds, kw, expected = CASES[name]
-    assert _counts(tmp_path, cmds, kw) == expected
-
-
-@pytest.mark.parametrize("name", sorted(DIFFERENT))
-@pytest.mark.xfail(strict=True, reason="GenCase's rasterisation of this shape not reproduced")
-def test_drawing_not_yet_as_gencase(tmp_path, name):
-    cmds, kw, expected = DIFFERENT[name]
     assert _counts(tmp_path, cmds, kw) == expected
 
 
