@@ -49,6 +49,37 @@ class SetMk(Command):
 
 
 @dataclass(frozen=True)
+class SetMkNext(Command):
+    """``setmknextbound``/``setmknextfluid next=true|false``: the current mk of that kind one up
+    (``true``) or one down (``false``); after any other kind (or none) mk 0 of that kind
+    (GenCase v5.0.229)."""
+
+    kind: str  # "bound" | "fluid"
+    step: int  # +1 | -1
+
+
+@dataclass(frozen=True)
+class SetMkAuto(Command):
+    """``setmknextauto auto=true|false``: with ``true`` every drawing after it takes the next mk
+    of its kind (GenCase v5.0.229: each segment of a drawlines, each face of a drawbox in the
+    order bottom, top, front, back, right, left, every other shape once; points and fills
+    keep the mk)."""
+
+    auto: bool
+
+
+@dataclass(frozen=True)
+class SetBoxLimit(Command):
+    """``setboxlimitmode mode=inner|full``: which nodes of its box a ``fillbox`` may fill: the
+    inner ones (GenCase's default, the box's limits excluded) or all of them (the nodes
+    nearest its corners included; GenCase v5.0.229: fillbox 0..1 x 0..0.5 at dp 0.1 fills
+    x 0.1..0.9, z 0.1..0.5 of a tank, 45 nodes, with full; nothing from a seed on z 0.5
+    with inner)."""
+
+    mode: str  # "inner" | "full"
+
+
+@dataclass(frozen=True)
 class SetDrawMode(Command):
     """``setdrawmode mode=full|solid|face|wire``."""
 
@@ -214,18 +245,15 @@ SUPPORTED = (
     "runlist", "newvar", "newvarcte", "setvar", "fillair", "rotateline", "matrixsave",
     "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
     "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint", "drawfilestl", "drawfilevtk",
-    "drawfileply", "drawbeach",
-    *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert",
-      "setboxlimitmode", "setmknextbound", "setmknextauto", "dpctessave", "varssave",
-      "varsload"),
+    "drawfileply", "drawbeach", "setboxlimitmode", "setmknextbound", "setmknextfluid",
+    "setmknextauto",
+    *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert", "dpctessave",
+      "varssave", "varsload"),
 )
 #: GenCase commands that change no particle: read and skipped (``cellsout``/``printf`` write
-#: debug output; ``setnormalinvert``, ``setfrdrawmode`` act on shapes for mDBC normals;
-#: ``setboxlimitmode``, ``setmknextbound``/``setmknextauto`` change how later commands pick mks
-#: and box limits in ways stepsph does not model: these warn).
+#: debug output; ``setnormalinvert``, ``setfrdrawmode`` act on shapes for mDBC normals)
 NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setfrdrawmode",
                           "setnormalinvert", "dpctessave", "varssave", "varsload"})
-WARN_IGNORED = frozenset({"setboxlimitmode", "setmknextbound", "setmknextauto"})
 #: GenCase commands recognised but refused (not implemented by stepsph's gencase).
 REFUSED = (
     "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
@@ -435,9 +463,20 @@ def parse_commands(
             r.define_variables(c)
         elif tag in NO_PARTICLES:
             continue
-        elif tag in WARN_IGNORED:
-            r.warn(c, f"<{tag}> is read and ignored by stepsph gencase (particles are placed "
-                   "as without it)")
+        elif tag in ("setmknextbound", "setmknextfluid"):
+            r.check_attrs(c, {"next"})
+            out.append(SetMkNext(line, tag[9:], 1 if r.get_bool(c, "next", True) else -1))
+        elif tag == "setmknextauto":
+            r.check_attrs(c, {"auto"})
+            out.append(SetMkAuto(line, bool(r.get_bool(c, "auto", True))))
+        elif tag == "setboxlimitmode":
+            r.check_attrs(c, {"mode"})
+            mode = (c.get("mode") or "").strip().lower()
+            if mode not in ("inner", "full"):
+                raise r.error(c, f"unknown box limit mode {mode!r}", attr="mode",
+                              expected="inner or full",
+                              suggestion=nearest(mode, ["inner", "full"]))
+            out.append(SetBoxLimit(line, mode))
         elif tag in ("setmkfluid", "setmkbound"):
             r.check_attrs(c, {"mk", "name"})
             out.append(SetMk(line, tag[5:], r.get_int(c, "mk", required=True, minimum=0)))

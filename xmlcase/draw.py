@@ -29,8 +29,11 @@ from xmlcase.commands import (
     FillAir,
     Redraw,
     SetActive,
+    SetBoxLimit,
     SetDrawMode,
     SetMk,
+    SetMkAuto,
+    SetMkNext,
     ShapeOut,
     Transform,
 )
@@ -53,6 +56,9 @@ from xmlcase.lattice import (
 _STATE = {"fluid": FLUID, "bound": BOUND, "void": VOID}
 _FACE_AXIS = {"left": (0, 0), "right": (0, 1), "front": (1, 0), "back": (1, 1),
               "bottom": (2, 0), "top": (2, 1)}
+#: the order GenCase draws a box's faces in (the later wins shared nodes; with setmknextauto
+#: each takes the next mk): GenCase v5.0.229
+_FACE_ORDER = ("bottom", "top", "front", "back", "right", "left")
 
 
 @dataclass
@@ -88,6 +94,10 @@ class DrawState:
     #: ``setactive drawpoints``: false while a drawing only describes shapes (mDBC normals)
     drawpoints: bool = True
     saved: np.ndarray | None = None  # matrixsave
+    #: ``setmknextauto``: every drawing takes the next mk
+    auto_mk: bool = False
+    #: ``setboxlimitmode``: "inner" (a fillbox fills its box's inner nodes) or "full"
+    box_limit: str = "inner"
     #: notes for the user (a fill that reached the drawing box limits, ignored commands, ...)
     warnings: list[str] = field(default_factory=list)
 
@@ -201,6 +211,18 @@ class Drawer:
         st = self.st
         if isinstance(cmd, SetMk):
             st.state, st.mk, st.has_mk = _STATE[cmd.kind], cmd.mk, True
+        elif isinstance(cmd, SetMkNext):
+            if st.has_mk and st.state == _STATE[cmd.kind]:
+                if st.mk + cmd.step < 0:
+                    raise DrawError(f"setmknext{cmd.kind} next=false below mk{cmd.kind} 0")
+                st.mk += cmd.step
+            else:
+                st.state, st.mk = _STATE[cmd.kind], 0
+            st.has_mk = True
+        elif isinstance(cmd, SetMkAuto):
+            st.auto_mk = cmd.auto
+        elif isinstance(cmd, SetBoxLimit):
+            st.box_limit = cmd.mode
         elif isinstance(cmd, SetDrawMode):
             st.mode = cmd.mode
         elif isinstance(cmd, Transform):
@@ -225,11 +247,13 @@ class Drawer:
                 self._box(cmd)
             elif isinstance(cmd, DrawPolygon):
                 self._polygon(cmd)
+                self._advance()
             elif isinstance(cmd, DrawLine):
                 pts = _apply(st.matrix, cmd.points)
                 self._check_inside(pts, "drawline")
                 for a, b in zip(pts[:-1], pts[1:], strict=True):
                     self._sel(select_line(self.lat, a, b))
+                    self._advance()
                 self._shape(pts, "line", np.stack([np.arange(len(pts) - 1),
                                                    np.arange(1, len(pts))], axis=1))
             elif isinstance(cmd, DrawPoints):
@@ -242,18 +266,23 @@ class Drawer:
                 self._shape(pts, "vertex", np.arange(len(pts))[:, None])
             elif isinstance(cmd, DrawPrism):
                 self._prism(cmd)
+                self._advance()
             elif isinstance(cmd, DrawExtrude):
                 self._extrude(cmd)
+                self._advance()
             elif isinstance(cmd, Fill):
                 self._fill(cmd)
             elif isinstance(cmd, DrawSphere):
                 self._sphere(cmd)
+                self._advance()
             elif isinstance(cmd, DrawCylinder):
                 self._cylinder(cmd)
+                self._advance()
             elif isinstance(cmd, Redraw):
                 self._redraw(cmd)
             elif isinstance(cmd, DrawFile):
                 self._mesh(cmd)
+                self._advance()
             else:  # pragma: no cover - parse_commands only yields the types above
                 raise DrawError(f"unsupported command {cmd!r}")
 
@@ -291,6 +320,11 @@ class Drawer:
             st.matrix = st.stack.pop()
 
     # -- helpers -----------------------------------------------------------------------------
+    def _advance(self) -> None:
+        """``setmknextauto``: the drawing just made moves the mk on by one."""
+        if self.st.auto_mk and self.st.state != VOID:
+            self.st.mk += 1
+
     def _sel(self, sel) -> None:
         if sel is not None:
             block, mask = sel
@@ -344,6 +378,7 @@ class Drawer:
                             edges.add((a, b))
             for a, b in sorted(edges):
                 self._sel(select_line(lat, corners[a], corners[b]))
+            self._advance()
             return
         if st.mode == "face" and solid:
             faces = set(_FACE_AXIS)
@@ -357,16 +392,19 @@ class Drawer:
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
+                self._advance()
                 return
-            for f in faces:
+            for f in _FACE_ORDER:
+                if f not in faces:
+                    continue
                 ax, side = _FACE_AXIS[f]
                 layer = lat.layer_index(ax, hi[ax] if side else lo[ax])
-                if layer is None:
-                    continue
                 idx = [slice(r0, r1) for r0, r1 in ranges]
-                idx[ax] = slice(layer, layer + 1)
-                if all(s.stop > s.start for s in idx):
-                    lat.assign(tuple(idx), st.state, st.mk)
+                if layer is not None:
+                    idx[ax] = slice(layer, layer + 1)
+                    if all(s.stop > s.start for s in idx):
+                        lat.assign(tuple(idx), st.state, st.mk)
+                self._advance()
             return
         # general (rotated) box: test nodes in the local frame
         inv = np.linalg.inv(st.matrix)
@@ -385,20 +423,24 @@ class Drawer:
             # GenCase's solid mode of a rotated box is not reproduced (it keeps fewer nodes
             # than these): the nodes inside the box
             self.lat.assign_mask(block, inside, st.state, st.mk)
+            self._advance()
             return
         # the faces (all six for a full box): each face a planar quad drawn as two triangles
         # by select_faces; full mode adds the nodes inside (GenCase v5.0.229: a box
         # 1 x 0.3 x 0.2 at dp 0.1 turned 40 degrees about z gives 135 nodes)
-        tris = []
-        for f in sorted(faces or _FACE_AXIS):
-            ax, side = _FACE_AXIS[f]
-            b1, b2 = (1 << a for a in range(3) if a != ax)
-            c0 = side << ax
-            quad = corners[[c0, c0 | b1, c0 | b1 | b2, c0 | b2]]
-            tris += [quad[[0, 1, 2]], quad[[0, 2, 3]]]
         if solid:
             self.lat.assign_mask(block, inside, st.state, st.mk)
-        self._sel(select_faces(lat, np.array(tris)))
+        for f in _FACE_ORDER:
+            if solid or f in faces:
+                ax, side = _FACE_AXIS[f]
+                b1, b2 = (1 << a for a in range(3) if a != ax)
+                c0 = side << ax
+                quad = corners[[c0, c0 | b1, c0 | b1 | b2, c0 | b2]]
+                self._sel(select_faces(lat, np.stack([quad[[0, 1, 2]], quad[[0, 2, 3]]])))
+                if not solid:
+                    self._advance()
+        if solid:
+            self._advance()
 
     def _round_shape(self, pts: np.ndarray, radius: float) -> tuple[np.ndarray, float, float]:
         """GenCase's round shapes sit on the lattice: the points go to their nearest nodes (the
@@ -674,9 +716,14 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            pick = lat.inner_range if st.box_limit == "inner" else lat.nearest_range
+            region = tuple(slice(*pick(ax, lo[ax], hi[ax])) for ax in range(3))
             if not all(region[ax].start <= sidx[ax] < region[ax].stop for ax in range(3)):
-                raise DrawError("fillbox seed point is outside the fill box")
+                # GenCase fills nothing (a seed on the box's limit with setboxlimitmode inner)
+                st.warnings.append(f"line {cmd.line}: the fillbox seed point "
+                                   f"{tuple(float(v) for v in seed)} is not inside its box: "
+                                   "nothing filled")
+                return
         codes = [_STATE[m] for m in cmd.modes]
         sub = lat.state[region]
         passable = np.isin(sub, codes)

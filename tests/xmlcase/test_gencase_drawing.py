@@ -46,6 +46,20 @@ def _box(point: str, size: str, fill: str = "solid", extra: str = "") -> str:
 
 
 TANK = '<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "all")
+TANK_OPEN = '<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right")
+FILL46 = ('<setmkfluid mk="0"/><fillbox x="0.5" y="0" z="0.2"><modefill>void</modefill>'
+          '<point x="0" y="-1" z="0"/><size x="1" y="2" z="0.46"/></fillbox>')
+
+
+def _sq(x: float) -> str:
+    """A 4 x 4 node square (full mode) at x."""
+    return _box(f"{x} -1 0", "0.3 2 0.3")
+
+
+def _line(z: float) -> str:
+    """A line of 6 nodes at height z."""
+    return f'<drawline><point x="0" y="0" z="{z}"/><point x="0.5" y="0" z="{z}"/></drawline>'
+
 CASES = {
     # fillbox top a hair below a row in floating point (-1 + 1.66): that row stays empty
     "fillbox_top": ('<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 2", "bottom|left|right")
@@ -154,6 +168,46 @@ CASES = {
     # a concave profile 0.01 thick at dp 0.1: only its outline's nodes
     "beach2d_thin": ('<setmkbound mk="0"/><drawbeach>' + _pts(THIN, 0.4) + "</drawbeach>",
                      {"c0": 10}, {10: 12}),
+    # setmknextbound/fluid: the current mk of that kind +1 (true) or -1 (false); after another
+    # kind mk 0 of that kind. Three 4 x 4 boxes at x 0, 0.5, 1
+    "mknext": ('<setmkbound mk="3"/><setmknextbound next="true"/>' + _sq(0) + '<setmkfluid mk="0"/>'
+               + _sq(0.5) + _sq(1), {"c0": 10}, {14: 16, 1: 32}),
+    "mknext_false": ('<setmkbound mk="3"/><setmknextbound next="false"/>' + _sq(0) + _sq(0.5),
+                     {"c0": 10}, {12: 32}),
+    "mknext_after_fluid": ('<setmkbound mk="2"/>' + _sq(0) + '<setmkfluid mk="0"/>' + _sq(0.5)
+                           + '<setmknextbound next="true"/>' + _sq(1), {"c0": 10},
+                           {12: 16, 1: 16, 10: 16}),
+    "mknextfluid": ('<setmkfluid mk="2"/><setmknextfluid next="true"/>' + _sq(0), {}, {4: 16}),
+    # setmknextauto: each line segment, each box face (bottom, top, front, back, right, left)
+    # takes the next mk; points and fills keep it
+    "mkauto_lines": ('<setmkbound mk="0"/><setmknextauto auto="true"/>' + _line(0)
+                     + '<setmkbound mk="7"/>' + _line(1) + _line(2), {"c0": 10},
+                     {10: 6, 17: 6, 18: 6}),
+    "mkauto_drawlines": ('<setmkbound mk="0"/><setmknextauto auto="true"/><drawlines>'
+                         '<point x="0" y="0" z="0"/><point x="0.5" y="0" z="0"/><point x="0.5" '
+                         'y="0" z="0.5"/></drawlines><drawpoint x="1" y="0" z="1"/>', {"c0": 10},
+                         {10: 5, 11: 6, 12: 1}),
+    "mkauto_fill": ('<setmkbound mk="0"/><setmknextauto auto="true"/>'
+                    + _box("0 -1 0", "0.3 2 0.3", "bottom|left|right") + '<setmkfluid mk="0"/>'
+                    '<fillbox x="0.1" y="0" z="0.1"><modefill>void</modefill><point x="0" y="-1" '
+                    'z="0"/><size x="0.3" y="2" z="0.3"/></fillbox>'
+                    + _box("0 -1 0", "0.3 2 0.3", "top"), {"c0": 10},
+                    {10: 2, 11: 3, 12: 3, 1: 8}),
+    "mkauto_box3d": ('<setmkbound mk="0"/><setmknextauto auto="true"/>'
+                     + _box("0 0 0", "0.5 0.5 0.5", "all"), {**B3, "c0": 10},
+                     {10: 16, 11: 16, 12: 24, 13: 24, 14: 36, 15: 36}),
+    # setboxlimitmode: a fillbox fills its inner nodes (inner, the default) or all of them,
+    # the nodes nearest its corners included (full): tank 0..1, fill box top 0.46 -> row 0.5;
+    # x 0.1..0.9 (9) times z 0.1..0.4 (4) or 0.1..0.5 (5)
+    "boxlimit_inner": ('<setboxlimitmode mode="inner"/>' + TANK_OPEN + FILL46, {"c0": 10},
+                       {10: 31, 1: 36}),
+    "boxlimit_full": ('<setboxlimitmode mode="full"/>' + TANK_OPEN + FILL46, {"c0": 10},
+                      {10: 31, 1: 45}),
+    "boxlimit_full3d": ('<setboxlimitmode mode="full"/><setmkbound mk="0"/>'
+                        + _box("0 0 0", "0.5 0.5 0.5", "bottom|left|right|front|back")
+                        + '<setmkfluid mk="0"/><fillbox x="0.2" y="0.2" z="0.2"><modefill>void'
+                        '</modefill><point x="0" y="0" z="0"/><size x="0.5" y="0.5" z="0.3"/>'
+                        "</fillbox>", {**B3, "c0": 10}, {10: 136, 1: 48}),
     "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
                  {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
 }
