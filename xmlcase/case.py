@@ -10,6 +10,7 @@ blocks). Loading a resolved file gives fully resolved ``case.constants``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ from lxml import etree
 from xmlcase import constants as _ctes
 from xmlcase.commands import Command, FillAir, parse_commands
 from xmlcase.constants import Constants
-from xmlcase.errors import CaseError
+from xmlcase.errors import CaseError, nearest
 from xmlcase.inout import InOut, parse_inout, validate_inout
 from xmlcase.motion import Motion, parse_motion
 from xmlcase.parameters import Parameters, parse_parameters
@@ -74,6 +75,19 @@ class InitialVelocity:
 
 
 @dataclass(frozen=True)
+class InitialRotation:
+    """``<initials><rotateaxis mkbound|mkfluid angle anglesunits>`` with ``<axisp1>`` and
+    ``<axisp2>``: GenCase turns the particles of that mk, once drawn, by ``angle`` degrees
+    about the axis p1 -> p2 (clockwise seen from p2, as its ``rotate``)."""
+
+    kind: str  # "bound" | "fluid"
+    mk: int
+    angle: float  # degrees
+    p1: Vec3
+    p2: Vec3
+
+
+@dataclass(frozen=True)
 class MkBlock:
     """One ``<execution><particles>`` block of a resolved case."""
 
@@ -98,7 +112,7 @@ class Case:
     constants: Constants
     mkconfig: MkConfig
     commands: tuple[Command, ...]
-    initials: tuple[InitialVelocity, ...]
+    initials: tuple[InitialVelocity | InitialRotation, ...]
     parameters: Parameters
     special: etree._Element | None = field(default=None, compare=False, repr=False)
     particles: tuple[MkBlock, ...] = ()
@@ -504,22 +518,54 @@ def _inout_by_particles(r: Reader, special: etree._Element | None) -> bool:
 
 def _parse_initials(
     r: Reader, el: etree._Element | None, mkconfig: MkConfig, passthrough: list[str]
-) -> tuple[InitialVelocity, ...]:
+) -> tuple[InitialVelocity | InitialRotation, ...]:
     if el is None:
         return ()
-    out = []
+    out: list[InitialVelocity | InitialRotation] = []
     for c in r.children(el):
+        if c.tag == "rotateaxis":
+            out.append(_parse_rotateaxis(r, c, mkconfig))
+            continue
         if c.tag != "velocity":
             # moverandom, densitydepth, boundnormal_*: kept unchanged in the resolved XML
             passthrough.append(f"initials/{c.tag}")
             r.warn(c, f"<initials><{c.tag}> is passed on unchanged (gencase applies only "
-                   "<velocity>)")
+                   "<velocity> and <rotateaxis>)")
             continue
         r.check_attrs(c, {"mkfluid", "x", "y", "z"})
         mk = _value(r, c, "mkfluid", r.get_int(c, "mkfluid", required=True, minimum=0,
                                                 maximum=mkconfig.fluidcount - 1))
         out.append(InitialVelocity(mk, r.get_xyz(c, 0.0)))
     return tuple(out)
+
+
+def _parse_rotateaxis(r: Reader, c: etree._Element, mkconfig: MkConfig) -> InitialRotation:
+    r.check_attrs(c, {"mkbound", "mkfluid", "angle", "anglesunits"})
+    if (c.get("mkbound") is None) == (c.get("mkfluid") is None):
+        raise r.error(c, "<rotateaxis> needs one of mkbound or mkfluid",
+                      expected='mkbound="K" or mkfluid="K"')
+    kind = "bound" if c.get("mkbound") is not None else "fluid"
+    top = mkconfig.boundcount if kind == "bound" else mkconfig.fluidcount
+    mk = r.get_int(c, f"mk{kind}", required=True, minimum=0, maximum=top - 1)
+    angle = r.get_float(c, "angle", required=True)
+    units = (c.get("anglesunits") or "degrees").strip().lower()
+    if units not in ("degrees", "radians"):
+        raise r.error(c, f"anglesunits={units!r}", attr="anglesunits",
+                      expected="degrees or radians", suggestion=nearest(units, ["degrees",
+                                                                                "radians"]))
+    if units == "radians":
+        angle = math.degrees(angle)
+    pts = []
+    for name in ("axisp1", "axisp2"):
+        p = r.child(c, name, required=True)
+        assert p is not None
+        r.check_attrs(p, {"x", "y", "z"})
+        pts.append(r.get_xyz(p))
+    for _ in r.children(c, {"axisp1", "axisp2"}):
+        pass
+    if pts[0] == pts[1]:
+        raise r.error(c, "<rotateaxis> axis points coincide", expected="two distinct points")
+    return InitialRotation(kind, mk, angle, pts[0], pts[1])  # type: ignore[arg-type]
 
 
 _RESOLVED_KEYS = {"data2d", "data2dposy", "lattice", "gravity", "cflnumber", "gamma", "rhop0",

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from xmlcase.buffers import ZoneFill, fill_buffers
-from xmlcase.case import Case, MkBlock, resolve_constants
+from xmlcase.case import Case, InitialRotation, MkBlock, resolve_constants
 from xmlcase.draw import Drawer, DrawState
 from xmlcase.errors import CaseError
 from xmlcase.fileio import atomic_write_bytes, atomic_write_text
@@ -142,6 +142,21 @@ def _tait_inplace(out: np.ndarray, depth: np.ndarray, rho0: float, g: float, b: 
     out += 1.0
     np.power(out, 1.0 / gamma, out=out)
     out *= rho0
+
+
+def _rotate_about_axis(pos: np.ndarray, sel: np.ndarray, rot: InitialRotation) -> None:
+    """Turn ``pos[sel]`` by ``rot.angle`` degrees about the axis p1 -> p2 (Rodrigues'
+    rotation), clockwise seen from p2 for a positive angle as GenCase's ``rotate`` (GenCase
+    v5.0.229: RotatedBox's mkbound 3, angle -40 about +z, lands on the positions of its
+    output)."""
+    p1 = np.asarray(rot.p1, dtype=np.float64)
+    k = np.asarray(rot.p2, dtype=np.float64) - p1
+    k /= np.linalg.norm(k)
+    t = -np.radians(rot.angle)
+    q = pos[sel] - p1
+    q = (q * np.cos(t) + np.cross(k, q) * np.sin(t)
+         + np.outer(q @ k, k) * (1 - np.cos(t)))
+    pos[sel] = q + p1
 
 
 def generate(case: Case) -> GenResult:
@@ -338,6 +353,9 @@ def generate(case: Case) -> GenResult:
                 rho[blk.begin:blk.begin + blk.count] = ph.rhop0
     vel = np.zeros((n, 3), dtype=np.float64)
     for iv in case.initials:
+        if isinstance(iv, InitialRotation):
+            _rotate_about_axis(pos, mk == mkc.global_mk(iv.kind, iv.mk), iv)
+            continue
         gmk = mkc.global_mk("fluid", iv.mkfluid)
         vel[mk == gmk] = iv.velocity
     zone_arr = None

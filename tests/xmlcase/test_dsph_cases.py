@@ -131,3 +131,16 @@ def test_moving_and_floating_boundaries_get_their_types():
     assert parts.get("nb") == "333" and parts.get("nbf") == "151"
     back = load_case(CASES / "v50_CaseOpenFtMove_Def.xml")
     assert back.moving_mkbounds == {1} and back.floating_mkbounds == {2, 3, 4}
+
+
+def test_rotated_box_example_turns_its_boxes_as_gencase():
+    # DualSPHysics' examples/others/RotatedBox: mkbound 2 drawn after rotateline ang=40, mkbound 3
+    # drawn upright and turned by <initials><rotateaxis angle="-40">; particle limits of
+    # GenCase v5.0.229's output (dp 0.005)
+    res = generate(load_case(CASES / "v50_RotatedBox_Def.xml"))
+    pos, mk = res.pset.pos, res.pset.mk
+    drawn, turned = pos[mk == 6], pos[mk == 7]
+    np.testing.assert_allclose(drawn.min(axis=0), [0.385, 0.03, 0.005], atol=1e-9)
+    np.testing.assert_allclose(drawn.max(axis=0), [0.555, 0.225, 0.04], atol=1e-9)
+    np.testing.assert_allclose(turned.min(axis=0), [0.3825, 0.2746, 0.005], atol=1e-4)
+    np.testing.assert_allclose(turned.max(axis=0), [0.5558, 0.4676, 0.04], atol=1e-4)

@@ -271,3 +271,16 @@ def test_drawfilestl_stays_in_the_case_folder(tmp_path):
         with pytest.raises(CaseError, match="drawfilestl"):
             load_case(write_case(tmp_path, f'<setmkbound mk="0"/><drawfilestl file="{name}"/>',
                                  **B3, c0=10))
+
+
+def test_initials_rotateaxis_turns_clockwise(tmp_path):
+    # <initials><rotateaxis angle="90"> about +y through the origin: the row x 0..0.1, z 0..0.3
+    # of a 2 x 4 box lands on x -0.1..0, z 0..0.3 (+x goes to +z, GenCase v5.0.229's positions)
+    import numpy as np
+
+    ini = ('<initials><rotateaxis mkfluid="0" angle="90" anglesunits="degrees"><axisp1 x="0" '
+           'y="0" z="0"/><axisp2 x="0" y="1" z="0"/></rotateaxis></initials>')
+    cmds = '<setmkfluid mk="0"/>' + _box("0 -1 0", "0.3 2 0.1")
+    res = generate(load_case(write_case(tmp_path, cmds, casedef_extra=ini)))
+    got = sorted(map(tuple, np.round(res.pset.pos[:, [0, 2]], 9)))
+    assert got == sorted((x, z) for x in (-0.1, 0.0) for z in (0.0, 0.1, 0.2, 0.3))
