@@ -462,6 +462,9 @@ def parse_commands(
         if tag in ("newvar", "newvarcte", "setvar"):
             r.define_variables(c)
         elif tag in NO_PARTICLES:
+            if tag == "setfrdrawmode" and r.get_bool(c, "auto", False):
+                r.warn(c, "auto=true (GenCase's free drawing, shapes placed off the lattice) is "
+                       "not supported: stepsph draws them on the lattice")
             continue
         elif tag in ("setmknextbound", "setmknextfluid"):
             r.check_attrs(c, {"next"})
