@@ -69,6 +69,15 @@ class SetMkAuto(Command):
 
 
 @dataclass(frozen=True)
+class SetFreeDraw(Command):
+    """``setfrdrawmode auto=true|false``: GenCase's free drawing, shapes placed off the lattice
+    (stepsph: the cylinders of a 2-D case whose axis is along y, see
+    :meth:`xmlcase.draw.Drawer._free_cylinder`; other shapes stay on the lattice)."""
+
+    auto: bool
+
+
+@dataclass(frozen=True)
 class SetBoxLimit(Command):
     """``setboxlimitmode mode=inner|full``: which nodes of its box a ``fillbox`` may fill: the
     inner ones (GenCase's default, the box's limits excluded) or all of them (the nodes
@@ -246,14 +255,14 @@ SUPPORTED = (
     "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
     "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint", "drawfilestl", "drawfilevtk",
     "drawfileply", "drawbeach", "setboxlimitmode", "setmknextbound", "setmknextfluid",
-    "setmknextauto",
-    *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert", "dpctessave",
-      "varssave", "varsload"),
+    "setmknextauto", "setfrdrawmode",
+    *("cellsout", "pointsmkout", "printf", "setnormalinvert", "dpctessave", "varssave",
+      "varsload"),
 )
 #: GenCase commands that change no particle: read and skipped (``cellsout``/``printf`` write
-#: debug output; ``setnormalinvert``, ``setfrdrawmode`` act on shapes for mDBC normals)
-NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setfrdrawmode",
-                          "setnormalinvert", "dpctessave", "varssave", "varsload"})
+#: debug output; ``setnormalinvert`` acts on shapes for mDBC normals)
+NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setnormalinvert",
+                          "dpctessave", "varssave", "varsload"})
 #: GenCase commands recognised but refused (not implemented by stepsph's gencase).
 REFUSED = (
     "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
@@ -462,10 +471,10 @@ def parse_commands(
         if tag in ("newvar", "newvarcte", "setvar"):
             r.define_variables(c)
         elif tag in NO_PARTICLES:
-            if tag == "setfrdrawmode" and r.get_bool(c, "auto", False):
-                r.warn(c, "auto=true (GenCase's free drawing, shapes placed off the lattice) is "
-                       "not supported: stepsph draws them on the lattice")
             continue
+        elif tag == "setfrdrawmode":
+            r.check_attrs(c, {"auto"})
+            out.append(SetFreeDraw(line, bool(r.get_bool(c, "auto", False))))
         elif tag in ("setmknextbound", "setmknextfluid"):
             r.check_attrs(c, {"next"})
             out.append(SetMkNext(line, tag[9:], 1 if r.get_bool(c, "next", True) else -1))

@@ -31,6 +31,7 @@ from xmlcase.commands import (
     SetActive,
     SetBoxLimit,
     SetDrawMode,
+    SetFreeDraw,
     SetMk,
     SetMkAuto,
     SetMkNext,
@@ -75,6 +76,20 @@ class Shapes:
         self.n += len(pts)
 
 
+#: Free drawing (``setfrdrawmode``): a lattice particle this close to a free particle gives
+#: way to the one drawn later (GenCase v5.0.229: removed at <= 0.735 dp, kept at >= 0.752 dp)
+FREE_CLEARANCE = 0.75
+
+
+@dataclass
+class FreeParticles:
+    """Particles placed off the lattice by a free drawing: positions (m, 3), kind and mk."""
+
+    pos: np.ndarray
+    state: int
+    mk: int
+
+
 @dataclass
 class DrawState:
     """Mutable drawing state while the command list runs."""
@@ -98,6 +113,9 @@ class DrawState:
     auto_mk: bool = False
     #: ``setboxlimitmode``: "inner" (a fillbox fills its box's inner nodes) or "full"
     box_limit: str = "inner"
+    #: ``setfrdrawmode``: shapes placed off the lattice, and the particles so placed
+    free_draw: bool = False
+    free: list[FreeParticles] = field(default_factory=list)
     #: notes for the user (a fill that reached the drawing box limits, ignored commands, ...)
     warnings: list[str] = field(default_factory=list)
 
@@ -204,6 +222,7 @@ class Drawer:
                 self._one(cmd)
             except DrawError as exc:
                 raise DrawError(f"line {cmd.line}: {exc}") from None
+        self._settle_free()
         return self.st
 
     # -- dispatch ----------------------------------------------------------------------------
@@ -223,6 +242,8 @@ class Drawer:
             st.auto_mk = cmd.auto
         elif isinstance(cmd, SetBoxLimit):
             st.box_limit = cmd.mode
+        elif isinstance(cmd, SetFreeDraw):
+            st.free_draw = cmd.auto
         elif isinstance(cmd, SetDrawMode):
             st.mode = cmd.mode
         elif isinstance(cmd, Transform):
@@ -243,6 +264,10 @@ class Drawer:
             if not st.has_mk:
                 raise DrawError(f"{type(cmd).__name__} before any setmkfluid/setmkbound/"
                                 "setmkvoid")
+            if st.free_draw and not isinstance(cmd, (DrawCylinder, DrawPoints, Fill, Redraw)):
+                st.warnings.append(f"line {cmd.line}: setfrdrawmode: {type(cmd).__name__} is "
+                                   "drawn on the lattice (stepsph places only the cylinders "
+                                   "of a 2-D case off it)")
             if isinstance(cmd, DrawBox):
                 self._box(cmd)
             elif isinstance(cmd, DrawPolygon):
@@ -276,7 +301,8 @@ class Drawer:
                 self._sphere(cmd)
                 self._advance()
             elif isinstance(cmd, DrawCylinder):
-                self._cylinder(cmd)
+                if not (st.free_draw and self._free_cylinder(cmd)):
+                    self._cylinder(cmd)
                 self._advance()
             elif isinstance(cmd, Redraw):
                 self._redraw(cmd)
@@ -519,6 +545,76 @@ class Drawer:
             if solid or face in cmd.faces:
                 mask |= (np.abs(t - t0) < reach) & (radial < rad + reach)
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
+
+    def _free_cylinder(self, cmd: DrawCylinder) -> bool:
+        """Free drawing of a cylinder across a 2-D case (its axis along y): concentric rings
+        off the lattice, as GenCase (v5.0.229, DualSPHysics' Turek-Hron cases): ``N`` = the
+        radius in whole dp, ring ``k = 1..N`` (face mode: ``N`` only, solid mode ``1..N-1``)
+        of radius ``R k / N`` with ``ceil(2 pi rho / dp)`` particles, the first on +z of the
+        centre, none at the centre; the lattice particles within :data:`FREE_CLEARANCE` dp
+        of them are removed. False (nothing drawn)
+        for any other cylinder, which is then drawn on the lattice."""
+        lat, st = self.lat, self.st
+        p1, p2 = _apply(st.matrix, [cmd.p1, cmd.p2])
+        axis = p2 - p1
+        if lat.dim != 2 or np.linalg.norm(axis[[0, 2]]) > TOL * lat.dp or axis[1] == 0:
+            st.warnings.append(f"line {cmd.line}: setfrdrawmode: only a 2-D cylinder along y "
+                               "is drawn off the lattice; this one is drawn on it")
+            return False
+        rad = cmd.radius * float(np.linalg.norm(st.matrix[:3, 0]))
+        n_rings = int(math.floor(rad / lat.dp + 0.5))
+        first = n_rings if st.mode == "face" else 1
+        last = n_rings - 1 if st.mode == "solid" else n_rings
+        pts = []
+        for k in range(max(first, 1), last + 1):
+            rho = rad * k / n_rings
+            count = math.ceil(2 * math.pi * rho / lat.dp - 1e-9)
+            ang = math.pi / 2 + 2 * math.pi * np.arange(count) / count
+            pts.append(np.stack([p1[0] + rho * np.cos(ang), np.full(count, lat.origin[1]),
+                                 p1[2] + rho * np.sin(ang)], axis=1))
+        if not pts:
+            return True
+        free = np.concatenate(pts)
+        self._check_inside(free, "drawcylinder")
+        near = self._near_free(free)
+        if near is not None:
+            block, mask = near
+            lat.assign_mask(block, mask, VOID, 0)
+        st.free.append(FreeParticles(free, st.state, st.mk))
+        return True
+
+    def _near_free(self, free: np.ndarray):
+        """(block, mask) of the lattice nodes within :data:`FREE_CLEARANCE` dp of ``free``."""
+        from scipy.spatial import cKDTree  # only free drawing needs it
+
+        lat = self.lat
+        reach = FREE_CLEARANCE * lat.dp
+        block = lat.bbox_block(free, reach)
+        if block is None:
+            return None
+        p = lat.block_points(block)
+        d, _ = cKDTree(free).query(p.reshape(-1, 3), distance_upper_bound=reach)
+        return block, (d < reach).reshape(p.shape[:-1])
+
+    def _settle_free(self) -> None:
+        """Free particles within :data:`FREE_CLEARANCE` dp of a lattice particle drawn after
+        them give way (the nodes near them were cleared when they were drawn)."""
+        if not self.st.free:
+            return
+        from scipy.spatial import cKDTree
+
+        lat = self.lat
+        reach = FREE_CLEARANCE * lat.dp
+        for group in self.st.free:
+            block = lat.bbox_block(group.pos, reach)
+            if block is None:
+                continue
+            taken = lat.state[block] != VOID
+            if not taken.any():
+                continue
+            nodes = lat.block_points(block)[taken]
+            d, _ = cKDTree(nodes).query(group.pos, distance_upper_bound=reach)
+            group.pos = group.pos[~(d < reach)]
 
     def _mesh(self, cmd: DrawFile) -> None:
         """Triangles of a mesh file as surfaces (:meth:`_triangles`; a closed cube 0.02..0.52

@@ -195,11 +195,23 @@ def generate(case: Case) -> GenResult:
     mkc = case.mkconfig
     block_idx: list[np.ndarray] = []
     blocks: list[MkBlock] = []
+    # particles of free drawings (off the lattice) end their mk's block
+    free: dict[tuple[int, int], list[np.ndarray]] = {}
+    for group in draw.free:
+        if len(group.pos):
+            free.setdefault((group.state, group.mk), []).append(group.pos)
+    free_pos = {key: np.concatenate(v) for key, v in free.items()}
+    block_free: list[np.ndarray | None] = []
     begin = 0
     for state, kind in BLOCK_ORDER:
         smask = lat.state == state
         present = np.nonzero(np.bincount(lat.mk[smask], minlength=1))[0]
         if not smask.any():
+            present = np.zeros(0, dtype=np.int64)
+        extra = [mk for st_, mk in free_pos if st_ == state]
+        if extra:
+            present = np.union1d(present, extra).astype(np.int64)
+        if not len(present):
             continue
         for mkrel in present:
             mkrel = int(mkrel)
@@ -214,10 +226,13 @@ def generate(case: Case) -> GenResult:
                     expected=f"mk values below {limit}")
             sel = smask if len(present) == 1 else smask & (lat.mk == mkrel)
             idx = np.flatnonzero(sel)
+            fpos = free_pos.get((state, mkrel))
             block_idx.append(idx)
+            block_free.append(fpos)
+            count = len(idx) + (0 if fpos is None else len(fpos))
             gmk = mkc.global_mk("fluid" if state == FLUID else "bound", mkrel)
-            blocks.append(MkBlock(kind=kind, mk=gmk, mkrel=mkrel, begin=begin, count=len(idx)))
-            begin += len(idx)
+            blocks.append(MkBlock(kind=kind, mk=gmk, mkrel=mkrel, begin=begin, count=count))
+            begin += count
         del smask
     _check_block_mks(case, blocks, gen_warnings)
     for f in fills:
@@ -297,10 +312,12 @@ def generate(case: Case) -> GenResult:
     big = max((b.count for b in blocks if b.zone is None), default=1)
     ibuf = np.empty(big, dtype=np.int64)  # reused scratch: fewer fresh pages per block
     fbuf = np.empty(big, dtype=np.float64)
-    for blk, idx in zip(blocks, block_idx, strict=False):  # buffer blocks come after
-        sl = slice(blk.begin, blk.begin + blk.count)
-        m = blk.count
-        mk[sl] = blk.mk
+    for blk, idx, fpos in zip(blocks, block_idx, block_free, strict=False):  # buffers after
+        mk[blk.begin:blk.begin + blk.count] = blk.mk
+        m = len(idx)
+        sl = slice(blk.begin, blk.begin + m)
+        if fpos is not None:  # free particles: their positions, rho0
+            pos[blk.begin + m:blk.begin + blk.count] = fpos
         col, fb = ibuf[:m], fbuf[:m]
         pidx = idx.copy() if p_lat is not None and blk.kind == "fluid" else None
         np.floor_divide(idx, nz, out=col)  # column index ix * ny + iy

@@ -2,9 +2,8 @@
 
 The files and their sources are listed in ``tests/data/dsph-cases/SOURCES.md``. Every one must be
 accepted; the particle counts per MK are compared with GenCase's (``GenCase v5.0.229 count``:
-the GenCase binary of DualSPHysics commit 1dfd0cd run on the same file). Files whose counts
-stepsph does not reproduce yet are marked ``xfail(strict=True)``, so a fix shows up as a
-failure that asks for the mark to be removed.
+the GenCase binary of DualSPHysics commit 1dfd0cd run on the same file), and every one
+matches.
 """
 
 from __future__ import annotations
@@ -53,13 +52,6 @@ GENCASE = {
     "v54_CaseDambreakVal2D_Def.xml": {10: 1001, 1: 20000},
     "v54_CaseDambreak_Def.xml": {10: 39993, 11: 2383, 20: 810, 1: 128310},
 }
-#: files whose counts differ from GenCase's today (what differs, for whoever picks it up)
-DIFFERENT = {
-    "flexstruc_CaseTurekHronFSI2_DBC_Def.xml": "the cylinder is drawn in GenCase's free drawing "
-    "mode (setfrdrawmode: off-lattice rings; mk 12: 1124, GenCase 1131)",
-    "flexstruc_CaseTurekHronFSI2_mDBC_Def.xml": "the cylinder is drawn in GenCase's free "
-    "drawing mode (setfrdrawmode: off-lattice rings; mk 12: 1124, GenCase 1131)",
-}
 #: the one file too big for the suite at its own dp: run at -dp:0.03 (accepted, not counted)
 COARSE = {"flexstruc_CaseDambreak3D_FSI_Def.xml": 0.03}
 
@@ -91,9 +83,7 @@ def test_gencase_accepts_the_file(name):
                 assert [dict(e.attrib) for e in a.iter()] == [dict(e.attrib) for e in b.iter()]
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=DIFFERENT[n]))
-    if n in DIFFERENT else n for n in sorted(GENCASE)])
+@pytest.mark.parametrize("name", sorted(GENCASE))
 def test_counts_per_mk_match_gencase(name):
     res = generate(load_case(CASES / name))
     assert {b.mk: b.count for b in res.blocks} == GENCASE[name]

@@ -50,6 +50,16 @@ TANK_OPEN = '<setmkbound mk="0"/>' + _box("0 -1 0", "1 2 1", "bottom|left|right"
 FILL46 = ('<setmkfluid mk="0"/><fillbox x="0.5" y="0" z="0.2"><modefill>void</modefill>'
           '<point x="0" y="-1" z="0"/><size x="1" y="2" z="0.46"/></fillbox>')
 
+FLUID_ALL = '<setmkfluid mk="0"/>' + _box("-1 -1 -1", "4 2 4")
+BOX_AFTER = '<setdrawmode mode="full"/><setmkbound mk="1"/>' + _box("0.71 -1 0.33", "3 2 3")
+
+
+def _free_cyl(r: float, x: float, z: float, mode: str) -> str:
+    """A cylinder across a 2-D case drawn in free mode."""
+    return (f'<setdrawmode mode="{mode}"/><setfrdrawmode auto="true"/><setmkbound mk="0"/>'
+            f'<drawcylinder radius="{r}"><point x="{x}" y="-1" z="{z}"/><point x="{x}" y="1" '
+            f'z="{z}"/></drawcylinder><setfrdrawmode auto="false"/>')
+
 
 def _sq(x: float) -> str:
     """A 4 x 4 node square (full mode) at x."""
@@ -208,6 +218,14 @@ CASES = {
                         + '<setmkfluid mk="0"/><fillbox x="0.2" y="0.2" z="0.2"><modefill>void'
                         '</modefill><point x="0" y="0" z="0"/><size x="0.5" y="0.5" z="0.3"/>'
                         "</fillbox>", {**B3, "c0": 10}, {10: 136, 1: 48}),
+    # setfrdrawmode: a 2-D cylinder as rings off the lattice (the lattice within 0.75 dp of them
+    # cleared; a box drawn later takes the ring particles within 0.75 dp of its nodes)
+    "freedraw_full": (FLUID_ALL + _free_cyl(1.3, 0.5, 0.5, "full") + BOX_AFTER, {"c0": 10},
+                      {1: 545, 10: 422, 11: 621}),
+    "freedraw_face": (FLUID_ALL + _free_cyl(1.27, 0.53, 0.48, "face") + BOX_AFTER, {"c0": 10},
+                      {1: 895, 10: 59, 11: 621}),
+    "freedraw_solid": (FLUID_ALL + _free_cyl(0.5, 0.5, 0.5, "solid") + BOX_AFTER, {"c0": 10},
+                       {1: 929, 10: 48, 11: 621}),
     "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
                  {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
 }

@@ -125,6 +125,13 @@ CASES = [
      ["not finite"]),
     ("deep_expression", sub(BOX, '<size x="#' + "(" * 240 + "1" + ")" * 240 +
                             '" y="2" z="0.6" />'), ["not a number"]),
+    ("bad_boxlimitmode", sub('<setdrawmode mode="full" />',
+                             '<setboxlimitmode mode="ful" />'), ["ful", "'full'?"]),
+    ("mknext_below_zero", sub('<setdrawmode mode="full" />', '<setmkbound mk="0" />'
+                              '<setmknextbound next="false" />'), ["below mkbound 0"]),
+    ("beach_two_points", sub('<setdrawmode mode="full" />', '<drawbeach><point x="0" y="1" '
+                             'z="0"/><point x="1" y="1" z="0"/></drawbeach>'),
+     ["drawbeach", "at least 3"]),
     ("runlist_bomb", lambda t: t.replace(
         '<setdrawmode mode="full" />', '<runlist name="a" times="10000" />').replace(
         "</mainlist>", '</mainlist><list name="a"><runlist name="b" times="10000" /></list>'
