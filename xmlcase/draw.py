@@ -46,7 +46,6 @@ from xmlcase.lattice import (
     VOID,
     DrawError,
     Lattice,
-    points_in_polygon,
     polygon_frame,
     select_extrusion,
     select_faces,
@@ -168,15 +167,22 @@ def _mesh_triangles(cmd: DrawFile) -> np.ndarray:
         raise DrawError(f"mesh file {cmd.path.name} holds no triangles")
     tri = pts[np.concatenate(tris)]
     flat = tri.reshape(-1, 3)
-    for op, vec in cmd.steps:
-        if op == "scale":
-            flat = flat * np.asarray(vec)
-        elif op == "move":
-            flat = flat + np.asarray(vec)
-        else:  # rotate about x, then y, then z (degrees)
-            for ax, ang in zip(((1, 0, 0), (0, 1, 0), (0, 0, 1)), vec, strict=True):
-                if ang:
-                    flat = _apply(_rotation(ang, ax), flat)
+    # GenCase scales, then turns, then moves, whatever the order of the children (v5.0.229:
+    # drawmove before or after drawscale/drawrotate places a cube at the same nodes)
+    for want in ("scale", "rotate", "move"):
+        for op, vec in cmd.steps:
+            if op != want:
+                continue
+            if op == "scale":
+                flat = flat * np.asarray(vec)
+            elif op == "move":
+                flat = flat + np.asarray(vec)
+            else:
+                # counter-clockwise (unlike <rotate>) about y, then x, then z, in degrees
+                # (GenCase v5.0.229: a cube turned angx 30, angy 20, angz 10)
+                for ax in (1, 0, 2):
+                    if vec[ax]:
+                        flat = _apply(_rotation(vec[ax], tuple(np.eye(3)[ax])), flat)
     return flat.reshape(-1, 3, 3)
 
 
@@ -543,7 +549,7 @@ class Drawer:
             mask |= along & (np.abs(radial - rad) < reach)
         for face, t0 in (("bottom", 0.0), ("top", length)):
             if solid or face in cmd.faces:
-                mask |= (np.abs(t - t0) < reach) & (radial < rad + reach)
+                mask |= (np.abs(t - t0) < reach) & (radial < rad)
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
     def _free_cylinder(self, cmd: DrawCylinder) -> bool:
@@ -617,45 +623,12 @@ class Drawer:
             group.pos = group.pos[~(d < reach)]
 
     def _mesh(self, cmd: DrawFile) -> None:
-        """Triangles of a mesh file as surfaces (:meth:`_triangles`; a closed cube 0.02..0.52
-        at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase v5.0.229)."""
+        """Triangles of a mesh file as faces (:func:`~xmlcase.lattice.select_faces`; a closed
+        cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase v5.0.229)."""
         tri = _mesh_triangles(cmd)
         tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
         self._check_inside(tri.reshape(-1, 3), cmd.path.name)
-        self._triangles(tri)
-
-    def _triangles(self, tri: np.ndarray) -> None:
-        """Draw triangles (n, 3, 3) as surfaces: per triangle the nodes with signed distance
-        ``-w <= d < w`` to its plane, ``w = |n|_1 dp/2`` (the nodes whose cell the plane
-        crosses, so a sloped face is one node thick along every axis: a ramp z = 0.3 x, 1 x 1,
-        gives 11 x 14 nodes), whose projection lies within dp/2 of the triangle."""
-        lat = self.lat
-        half = 0.5 * lat.dp
-        for t in tri:
-            n = np.cross(t[1] - t[0], t[2] - t[0])
-            norm = np.linalg.norm(n)
-            if norm == 0:
-                continue  # degenerate triangle
-            n /= norm
-            block = lat.bbox_block(t, half)
-            if block is None:
-                continue
-            q = lat.block_points(block).reshape(-1, 3) - t[0]
-            d = q @ n
-            w = half * float(np.abs(n).sum())
-            sel = (d >= -w * (1 + TOL)) & (d < w * (1 - TOL))
-            idx = np.nonzero(sel)[0]
-            if not len(idx):
-                continue
-            u = (t[1] - t[0]) / np.linalg.norm(t[1] - t[0])
-            v = np.cross(n, u)
-            poly = np.stack([(t - t[0]) @ u, (t - t[0]) @ v], axis=1)
-            qq = np.stack([q[idx] @ u, q[idx] @ v], axis=1)
-            inside = points_in_polygon(qq, poly, half * (1 + TOL))
-            mask = np.zeros(len(q), dtype=bool)
-            mask[idx[inside]] = True
-            shape = tuple(sl.stop - sl.start for sl in block)
-            lat.assign_mask(block, mask.reshape(shape), self.st.state, self.st.mk)
+        self._sel(select_faces(self.lat, tri))
 
     def _redraw(self, cmd: Redraw) -> None:
         """Nodes already drawn (of the target kind/mk, in the box, next to the border) take

@@ -250,9 +250,10 @@ def triangle_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
 
 def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (), *,
                  reach: float | None = None, snap: bool = True):
-    """(block, mask) of planar faces, as GenCase draws the faces of turned boxes and prisms:
-    the corners go to their nearest nodes, then every node within :data:`LINE_REACH` dp of a
-    face is taken (GenCase v5.0.229: the side faces of a box 0.05 x 0.21 turned 40 degrees
+    """(block, mask) of planar faces, as GenCase draws the faces of turned boxes, prisms and
+    mesh files: the corners go to their nearest nodes, then every node within
+    :data:`LINE_REACH` dp of a face's plane whose foot lies within that reach of the face is
+    taken (GenCase v5.0.229: the side faces of a box 0.05 x 0.21 turned 40 degrees
     about z at dp 0.005 are the digital lines of :func:`select_line` on every layer, 120 nodes
     each). ``tri`` holds triangles (n, 3, 3), ``polys`` planar polygons (m, 3) taken whole (a
     fan of triangles would cover the outside of a concave one). Zero-area faces draw nothing;
@@ -280,7 +281,14 @@ def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (
         if lat.dim == 2 and abs(n[1]) > 1 - 1e-9 and abs(f[0, 1] - lat.origin[1]) > TOL * lat.dp:
             continue
         if len(f) == 3:
-            mask |= triangle_distance(q, *f) < reach
+            # a slab: within reach of the plane, the foot within reach of the triangle in its
+            # plane (GenCase v5.0.229: a cube turned 30, 20, 10 degrees drawn from an STL
+            # file); the distance to the triangle as well, computed so that nodes at exactly
+            # 0.6 dp fall as GenCase's did in the cases measured (turned boxes)
+            dn = (q - f[0]) @ n
+            foot = q - dn[:, None] * n
+            mask |= (triangle_distance(q, *f) < reach) | (
+                (np.abs(dn) < reach) & (triangle_distance(foot, *f) < reach))
             continue
         rel = q - o
         near = np.abs(rel @ n) < reach

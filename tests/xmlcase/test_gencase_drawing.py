@@ -275,6 +275,19 @@ def _write_stl(path, binary=True):
     ('<setmkbound mk="0"/><drawfilestl file="ramp.stl"/>', {10: 154}),  # 11 x 14: sloped
     ('<setmkbound mk="0"/><drawfilestl file="cube.stl"/><setmkfluid mk="0"/><fillpoint '
      'x="0.25" y="0.25" z="0.25"><modefill>void</modefill></fillpoint>', {10: 152, 1: 64}),
+    # scale, then turn (counter-clockwise about y, x, z), then move, whatever the order written;
+    # turned triangles: corners snapped, the nodes within 0.6 dp of the plane and of the face
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"><drawscale x="2" y="1" z="1"/>'
+     '<drawmove x="0.3" y="0" z="0.1"/></drawfilestl>', {10: 252}),
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"><drawmove x="0.3" y="0" z="0.1"/>'
+     '<drawrotate angx="0" angy="0" angz="30"/></drawfilestl>', {10: 168}),
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"><drawrotate angx="30" angy="20" '
+     'angz="10"/></drawfilestl>', {10: 191}),
+    ('<setmkbound mk="0"/><drawfilestl file="cube.stl"><drawscale x="1.3" y="0.8" z="1"/>'
+     '<drawrotate angx="-17" angy="41" angz="63"/><drawmove x="0.2" y="0.1" z="0.3"/>'
+     '</drawfilestl>', {10: 199}),
+    ('<setmkbound mk="0"/><drawfilestl file="ramp.stl"><drawrotate angx="20" angy="0" angz="0"/>'
+     '<drawmove x="0.3" y="0.2" z="0.1"/></drawfilestl>', {10: 109}),
 ])
 def test_drawfilestl_matches_gencase(tmp_path, binary, cmds, expected):
     # GenCase v5.0.229 count (on the binary STL files; ASCII STL is read the same way here)
