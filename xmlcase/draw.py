@@ -50,7 +50,6 @@ from xmlcase.lattice import (
     select_extrusion,
     select_faces,
     select_line,
-    select_polygon,
 )
 
 _STATE = {"fluid": FLUID, "bound": BOUND, "void": VOID}
@@ -680,7 +679,9 @@ class Drawer:
             for i in range(n):
                 self._sel(select_line(self.lat, pts[i], pts[(i + 1) % n]))
             return
-        self._sel(select_polygon(self.lat, pts))
+        # GenCase's polygon: a face (corners snapped, nodes within 0.6 dp; in a 2-D case the
+        # area on the plane)
+        self._sel(select_faces(self.lat, polys=[pts]))
 
     def _prism(self, cmd: DrawPrism) -> None:
         pts = _apply(self.st.matrix, cmd.points)
@@ -701,7 +702,17 @@ class Drawer:
                 for a, b in ((k, (k + 1) % m), (m + k, m + (k + 1) % m), (k, m + k)):
                     self._sel(select_line(self.lat, pts[a], pts[b]))
             return
-        solid = self.st.mode in ("full", "solid") and not cmd.mask
+        self._swept(pts, vec, cmd.mask, can_fill=True)
+
+    def _swept(self, pts: np.ndarray, vec: np.ndarray, mask: frozenset[int] | set[int],
+               can_fill: bool) -> None:
+        """The prism of base ``pts[:m]`` and top ``pts[m:]`` (the base moved by ``vec``):
+        its faces not in ``mask`` (1 base, 2 top, 3 + k the side of base edge k), and, when
+        nothing is masked and ``can_fill``, in full/solid mode the inside."""
+        m = len(pts) // 2
+        base, top = pts[:m], pts[m:]
+        quads = [[k, (k + 1) % m, m + (k + 1) % m, m + k] for k in range(m)]
+        solid = can_fill and self.st.mode in ("full", "solid") and not mask
         inside = None
         if solid and float(vec @ polygon_frame(base)[1]) > 0:
             inside = select_extrusion(self.lat, base, vec, solid=True, faces={})
@@ -726,9 +737,9 @@ class Drawer:
         # corners on their nearest nodes and the nodes within 0.6 dp (select_faces)
         keep = []
         for k, q in enumerate(quads):
-            if k + 3 not in cmd.mask:
+            if k + 3 not in mask:
                 keep += [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
-        caps = [poly for f, poly in ((1, base), (2, top)) if f not in cmd.mask]
+        caps = [poly for f, poly in ((1, base), (2, top)) if f not in mask]
         self._sel(select_faces(self.lat, pts[np.array(keep, dtype=int).reshape(-1, 3)], caps))
 
     def _extrude(self, cmd: DrawExtrude) -> None:
@@ -749,10 +760,10 @@ class Drawer:
             for k in range(m):
                 self._sel(select_line(self.lat, allp[k], allp[m + k]))
             return
-        solid = cmd.closed and self.st.mode in ("full", "solid") and m >= 3
-        faces = {"base": cmd.closed, "top": cmd.closed}
-        self._sel(select_extrusion(self.lat, pts, vec, solid=solid, faces=faces,
-                                   closed=cmd.closed))
+        # GenCase draws an extrusion as the prism of its outline: an open outline its sides
+        # alone (v5.0.229: a 3-point profile swept 0.5 dp ... see test_gencase_drawing)
+        mask = {1, 2} if cmd.closed else {1, 2, 3 + m - 1}
+        self._swept(allp, vec, mask, can_fill=False)
 
     def _fill_air(self, cmd: FillAir) -> None:
         lat = self.lat

@@ -303,28 +303,6 @@ def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (
     return block, mask.reshape(p.shape[:-1])
 
 
-def select_polygon(lat: Lattice, pts: np.ndarray):
-    """(block, mask) of the nodes on a planar polygon (area, one layer thick)."""
-    o, n, u, v = polygon_frame(pts)
-    half = 0.5 * lat.dp
-    block = lat.bbox_block(pts, half)
-    if block is None:
-        return None
-    p = lat.block_points(block).reshape(-1, 3) - o
-    d = p @ n
-    layer = (d >= -half * (1 + TOL)) & (d < half * (1 - TOL))
-    if lat.dim == 2 and abs(n[1]) > 0.999:
-        layer = np.ones_like(layer)  # x-z polygon of a 2-D case: the whole plane
-    poly2 = np.stack([(pts - o) @ u, (pts - o) @ v], axis=1)
-    mask = np.zeros(len(p), dtype=bool)
-    idx = np.nonzero(layer)[0]
-    if len(idx):
-        q = np.stack([p[idx] @ u, p[idx] @ v], axis=1)
-        mask[idx] = points_in_polygon(q, poly2, TOL * lat.dp)
-    shape = tuple(s.stop - s.start for s in block)
-    return block, mask.reshape(shape)
-
-
 def select_extrusion(
     lat: Lattice, base: np.ndarray, vec: np.ndarray, *, solid: bool, faces: dict[str, bool],
     closed: bool = True,

@@ -367,9 +367,19 @@ def test_stepped_polygon_count_2d(tmp_path):
 
 def test_stepped_extrusion_count_3d(tmp_path):
     k, ls, hs, dp, width = 3, 0.2, 0.1, 0.05, 0.3
-    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in _staircase(k, ls, hs))
+    layers = round(width / dp) + 1
+    outline = _staircase(k, ls, hs)
+    kw = {"dp": dp, "c0": 10, "pmin": "-0.5 -0.5 -0.5", "pmax": "1 1 1"}
+    # the staircase as a prism (points right-handed about the sweep) is solid
+    ring = outline[::-1]
+    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in ring) + "".join(
+        f'<point x="{x}" y="{width}" z="{z}" />' for x, z in ring)
+    n = gen(write_case(tmp_path, f'<setmkbound mk="0" /><drawprism>{pts}</drawprism>',
+                       **kw)).pset.n
+    assert n == _staircase_nodes(k, ls, hs, dp) * layers
+    # a closed drawextrude is its sides only, as GenCase v5.0.229 draws it: per layer the
+    # outline, perimeter 0.6 + 0.3 + 3 (0.2 + 0.1) = 1.8, 36 nodes
+    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in outline)
     cmds = (f'<setmkbound mk="0" /><drawextrude closed="true"><extrude x="0" y="{width}" z="0" />'
             f"{pts}</drawextrude>")
-    p = write_case(tmp_path, cmds, dp=dp, c0=10, pmin="-0.5 -0.5 -0.5", pmax="1 1 1")
-    n = gen(p).pset.n
-    assert n == _staircase_nodes(k, ls, hs, dp) * (round(width / dp) + 1)
+    assert gen(write_case(tmp_path, cmds, **kw)).pset.n == 36 * layers

@@ -26,6 +26,7 @@ SPHERE = '<drawsphere radius="0.5"><point x="0.5" y="0.5" z="0.5"/></drawsphere>
 SPHERE_OFF = '<drawsphere radius="0.46"><point x="0.53" y="0.5" z="0.47"/></drawsphere>'
 
 BEACH = [(0, 1), (0.5, 0), (1.5, 0)]
+PROFILE = [(0, 1), (0.5, 0), (1.5, 0.13)]
 THIN = [(-0.01, 0.3), (0, 0.3), (0, 0), (0.45, 0), (0.45, 0.02), (0.48, 0.02), (0.48, 0),
         (0.8, 0), (0.8, -0.01), (-0.01, -0.01)]
 
@@ -226,6 +227,21 @@ CASES = {
                       {1: 895, 10: 59, 11: 621}),
     "freedraw_solid": (FLUID_ALL + _free_cyl(0.5, 0.5, 0.5, "solid") + BOX_AFTER, {"c0": 10},
                        {1: 929, 10: 48, 11: 621}),
+    # drawextrude: the sides of the outline swept (closed: with the closing side), never
+    # filled; drawpolygon: a face (2-D: its area on the plane)
+    "extrude_open": ('<setmkbound mk="0"/><drawextrude closed="false"><extrude x="0" y="0.5" '
+                     'z="0"/>' + _pts(PROFILE, 0) + "</drawextrude>", {**B3, "c0": 10},
+                     {10: 174}),
+    "extrude_closed_oblique": ('<setmkbound mk="0"/><drawextrude closed="true"><extrude '
+                               'x="0.13" y="0.47" z="0.05"/>' + _pts(PROFILE, 0)
+                               + "</drawextrude>", {**B3, "c0": 10}, {10: 272}),
+    "extrude2d": ('<setmkbound mk="0"/><drawextrude closed="false"><extrude x="0" y="1" z="0"/>'
+                  + _pts(PROFILE, 0) + "</drawextrude>", {"c0": 10}, {10: 29}),
+    "polygon3d": ('<setmkbound mk="0"/><drawpolygon><point x="0" y="0" z="0"/><point x="1" '
+                  'y="0.3" z="0.1"/><point x="0.2" y="0.9" z="0.6"/></drawpolygon>',
+                  {**B3, "c0": 10}, {10: 87}),
+    "polygon2d": ('<setmkbound mk="0"/><drawpolygon>' + _pts([(0, 0), (1, 0.1), (0.2, 0.6)], 0)
+                  + "</drawpolygon>", {"c0": 10}, {10: 45}),
     "lattice2": ('<setmkfluid mk="0"/>' + _box("0 0 0", "1 1 1"),
                  {**B3, "constants": '<lattice bound="1" fluid="2" />'}, {1: 1331}),
 }
