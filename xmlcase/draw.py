@@ -47,9 +47,9 @@ from xmlcase.lattice import (
     DrawError,
     Lattice,
     polygon_frame,
-    select_extrusion,
     select_faces,
     select_line,
+    select_prism_inside,
 )
 
 _STATE = {"fluid": FLUID, "bound": BOUND, "void": VOID}
@@ -715,7 +715,7 @@ class Drawer:
         solid = can_fill and self.st.mode in ("full", "solid") and not mask
         inside = None
         if solid and float(vec @ polygon_frame(base)[1]) > 0:
-            inside = select_extrusion(self.lat, base, vec, solid=True, faces={})
+            inside = select_prism_inside(self.lat, base, vec)
         if solid and self.st.mode == "solid":
             # solid mode: the nodes strictly inside (GenCase v5.0.229: the prism of the right
             # triangle 0..1 in x-y, z 0..1, at dp 0.1 gives 9 x 36 = 324 nodes)

@@ -6,14 +6,13 @@ plane ``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an
 overwrites the nodes it selects, so **the later drawing wins** where drawings overlap, as in
 DualSPHysics' GenCase.
 
-Node selection rules (closed intervals with a relative tolerance of 1e-6 dp):
+Node selection rules (GenCase v5.0.229's, measured node by node; docs/gencase-rules.md):
 
-* solids (boxes, polygons, prisms): nodes inside or on the shape;
-* planar faces: the one layer of nodes with ``-dp/2 <= d < dp/2`` (``d`` the signed distance to
-  the face plane) whose projection lies on the face, so a face that is on the lattice selects
-  exactly its nodes and any other face one digital layer;
-* lines: nodes within 0.6 dp of the segment between the nodes nearest its ends (GenCase's
-  digital line, which blocks face-connected fills).
+* axis-aligned boxes: corners to the nearest node (full), one node in (solid), faces on the
+  nearest layer;
+* lines and turned or sloped faces (polygons, prism and box faces, mesh triangles): the corners
+  go to their nearest nodes, then the nodes within 0.6 dp (:data:`LINE_REACH`) are taken;
+* solids of turned boxes and prisms: the nodes inside or on the shape (tolerance 1e-6 dp).
 """
 
 from __future__ import annotations
@@ -303,71 +302,23 @@ def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (
     return block, mask.reshape(p.shape[:-1])
 
 
-def select_extrusion(
-    lat: Lattice, base: np.ndarray, vec: np.ndarray, *, solid: bool, faces: dict[str, bool],
-    closed: bool = True,
-):
-    """(block, mask) of a polygon ``base`` swept along ``vec``.
-
-    ``solid`` selects the volume; otherwise ``faces`` chooses ``base``, ``top`` and ``side<k>``
-    (side ``k`` is the sweep of edge ``k`` -> ``k+1``; an open outline has no closing edge).
-    """
-    half = 0.5 * lat.dp
-    o, n, u, v = polygon_frame(base) if len(base) >= 3 else (base[0], None, None, None)
-    if n is None or abs(float(vec @ n)) < 1e-12 * max(np.linalg.norm(vec), 1e-300):
-        # open profile in the sweep plane: a frame from the profile direction and vec
-        e1 = base[-1] - base[0]
-        n = np.cross(e1, vec)
-        if np.linalg.norm(n) == 0:
-            raise DrawError("extrusion vector is parallel to the profile")
-        n /= np.linalg.norm(n)
-        u = e1 / np.linalg.norm(e1)
-        v = np.cross(n, u)
-        # for open profiles the plane normal is not the sweep: handled by side faces only
-        if solid:
-            raise DrawError("a solid extrusion needs a closed polygon not parallel to the sweep")
-    allpts = np.concatenate([base, base + vec])
-    block = lat.bbox_block(allpts, half)
+def select_prism_inside(lat: Lattice, base: np.ndarray, vec: np.ndarray):
+    """(block, mask) of the nodes inside or on the prism of the planar polygon ``base`` swept
+    along ``vec`` (not parallel to it)."""
+    o, n, u, v = polygon_frame(base)
+    vn = float(vec @ n)
+    if abs(vn) < 1e-12 * float(np.linalg.norm(vec)):
+        raise DrawError("a solid prism needs a sweep not parallel to its base")
+    block = lat.bbox_block(np.concatenate([base, base + vec]), 0.5 * lat.dp)
     if block is None:
         return None
     shape = tuple(s.stop - s.start for s in block)
     p = lat.block_points(block).reshape(-1, 3)
-    vn = float(vec @ n)
+    t = ((p - o) @ n) / vn  # sweep parameter 0..1
+    q3 = p - o - t[:, None] * vec
     poly2 = np.stack([(base - o) @ u, (base - o) @ v], axis=1)
-    length = np.linalg.norm(vec)
-    ev = vec / length
-    if abs(vn) > 1e-12 * length:
-        t = ((p - o) @ n) / vn  # sweep parameter 0..1
-        q3 = p - o - t[:, None] * vec
-        q = np.stack([q3 @ u, q3 @ v], axis=1)
-    else:
-        # sweep lies in the profile plane: parameter along ev, in-plane coords of the rest
-        t = ((p - o) @ ev) / length
-        q3 = p - o - t[:, None] * vec
-        q = np.stack([q3 @ u, q3 @ v], axis=1)
-    tol_t = half / length
-    in_t = (t >= -TOL) & (t <= 1 + TOL)
+    idx = np.nonzero((t >= -TOL) & (t <= 1 + TOL))[0]
     mask = np.zeros(len(p), dtype=bool)
-    if solid:
-        idx = np.nonzero(in_t)[0]
-        mask[idx] = points_in_polygon(q[idx], poly2, TOL * lat.dp)
-        return block, mask.reshape(shape)
-    # caps: one layer around t = 0 and t = 1 measured along the cap normal
-    hn = half / abs(vn) if abs(vn) > 1e-12 * length else None
-    if hn is not None:
-        for name, t0 in (("base", 0.0), ("top", 1.0)):
-            if faces.get(name, True) and closed:
-                sel = (t - t0 >= -hn * (1 + TOL)) & (t - t0 < hn * (1 - TOL))
-                idx = np.nonzero(sel)[0]
-                mask[idx] |= points_in_polygon(q[idx], poly2, TOL * lat.dp)
-    m = len(base)
-    nedges = m if closed else m - 1
-    sweep_ok = (t >= -tol_t * TOL) & (t <= 1 + tol_t * TOL) if hn is None else in_t
-    for k in range(nedges):
-        if not faces.get(f"side{k}", True):
-            continue
-        a2, b2 = poly2[k], poly2[(k + 1) % m]
-        d = segment_distance(q, a2, b2)
-        mask |= sweep_ok & (d <= half * (1 + TOL))
-    del tol_t
+    mask[idx] = points_in_polygon(np.stack([q3[idx] @ u, q3[idx] @ v], axis=1), poly2,
+                                  TOL * lat.dp)
     return block, mask.reshape(shape)
