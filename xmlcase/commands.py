@@ -5,8 +5,11 @@ Supported (GenCase vocabulary): ``setmkfluid``, ``setmkbound``, ``setmkvoid``, `
 ``matrixreset``, ``matrixstack`` (``mode="push|pop"``), ``drawbox`` (``boxfill`` solid/all/faces),
 ``drawpolygon``, ``drawline``/``drawlines``, ``drawpoint``/``drawpoints``, ``drawprism``,
 ``drawextrude``, ``drawbeach`` (a drawprism from y = 0 to the points' y), ``fillbox``,
-``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/``setvar``. Every other
-GenCase command is refused with a clear error (see :data:`REFUSED`).
+``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/``setvar``,
+``setmknextbound``/``setmknextfluid``/``setmknextauto``, ``setboxlimitmode``,
+``setfrdrawmode`` and the rest of :data:`SUPPORTED`; how each lands on the lattice is in
+``docs/gencase-rules.md``. Every other GenCase command is refused with a clear error (see
+:data:`REFUSED`).
 
 stepsph extension: ``<fillair mk="K">`` (optionally with ``<point>`` and ``<size>``/``<endpoint>``
 children) turns every node still void in the drawing box (or in that box) into fluid of the air
