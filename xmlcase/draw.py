@@ -513,7 +513,7 @@ class Drawer:
         """Solid cylinder (full/solid, nothing masked) or its faces, with the axis ends on their
         nearest nodes and the radius R rounded to whole dp for the surfaces, as
         :meth:`_sphere`: the side is the layer ``|radial - R| < 0.6 dp`` between the ends, a
-        cap the disc ``radial < R + 0.6 dp`` within 0.6 dp of its end plane; full mode is the
+        cap the disc ``radial <= radius`` within 0.6 dp of its end plane; full mode is the
         solid and its surface layer (GenCase v5.0.229: radius 5 dp, length 10 dp gives 1067
         full, 518 face nodes and 457 without the bottom)."""
         lat = self.lat
@@ -536,7 +536,7 @@ class Drawer:
         t = q @ ea
         radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
         tol = TOL * lat.dp
-        along = (t >= -tol) & (t <= length + tol)
+        along = (t >= 0) & (t <= length)
         solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
         mask = np.zeros(t.shape, dtype=bool)
         if solid:
@@ -548,7 +548,7 @@ class Drawer:
             mask |= along & (np.abs(radial - rad) < reach)
         for face, t0 in (("bottom", 0.0), ("top", length)):
             if solid or face in cmd.faces:
-                mask |= (np.abs(t - t0) < reach) & (radial < rad)
+                mask |= (np.abs(t - t0) < reach) & (radial <= solid_rad * (1 + TOL))
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
     def _free_cylinder(self, cmd: DrawCylinder) -> bool:
