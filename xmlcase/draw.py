@@ -535,7 +535,6 @@ class Drawer:
         q = lat.block_points(block) - p1
         t = q @ ea
         radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
-        tol = TOL * lat.dp
         along = (t >= 0) & (t <= length)
         solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
         mask = np.zeros(t.shape, dtype=bool)
