@@ -235,11 +235,12 @@ def _bubble_case(tmp: Path, dp: float, time_max: float, visco: float = 0.01,
     text = xml.read_text()
     text = text.replace('<parameter key="ViscoTreatment" value="1"',
                         '<parameter key="ViscoTreatment" value="3"')
-    pts = "".join(f'<point x="{float(xc + 0.25 * np.cos(a))!r}" y="0" '
-                  f'z="{float(0.5 + 0.25 * np.sin(a))!r}" />'
-                  for a in np.linspace(0.0, 2.0 * np.pi, 97)[:-1])
-    # drawn after the water, before the walls: air overwrites the water nodes inside
-    bubble = f'<setmkfluid mk="1" /><drawpolygon>{pts}</drawpolygon><setmkbound mk="0" />'
+    # drawn after the water, before the walls: air overwrites the water nodes inside; a solid
+    # drawsphere takes the nodes within the radius (81 at dp 0.05, area 0.2025 against pi/16 =
+    # 0.196 m^2), where a drawn polygon would take those within 0.6 dp of its outline too
+    bubble = (f'<setmkfluid mk="1" /><setdrawmode mode="solid" /><drawsphere radius="0.25">'
+              f'<point x="{xc!r}" y="0" z="0.5" /></drawsphere><setdrawmode mode="full" />'
+              '<setmkbound mk="0" />')
     assert '<setmkbound mk="0" />' in text
     xml.write_text(text.replace('<setmkbound mk="0" />', bubble, 1))
     assert gencase([str(xml), str(tmp / "out")]) == 0
@@ -282,7 +283,7 @@ def test_rising_bubble_starts_with_the_added_mass_acceleration(tmp_path):
     assert np.all(comps == 1), comps
     assert np.all(np.diff(zc) > 0)
     a = 0.98 * (1000.0 - 1.18) / (1.18 + 1000.0)
-    rise = zc[-1] - zc[0]  # measured: 0.00451 m at t = 0.1 s (-8 %)
+    rise = zc[-1] - zc[0]  # measured: 0.00470 m at t = 0.1 s (-4 %; polygon bubble: -8 %)
     assert rise == pytest.approx(0.5 * a * t[-1] ** 2, rel=0.15), (t[-1], rise)
 
 
