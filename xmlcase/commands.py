@@ -4,8 +4,12 @@ Supported (GenCase vocabulary): ``setmkfluid``, ``setmkbound``, ``setmkvoid``, `
 ``setshapemode`` (accepted, only affects ``shapeout``), ``move``, ``rotate``, ``scale``,
 ``matrixreset``, ``matrixstack`` (``mode="push|pop"``), ``drawbox`` (``boxfill`` solid/all/faces),
 ``drawpolygon``, ``drawline``/``drawlines``, ``drawpoint``/``drawpoints``, ``drawprism``,
-``drawextrude``, ``fillbox``, ``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/
-``setvar``. Every other GenCase command is refused with a clear error (see :data:`REFUSED`).
+``drawextrude``, ``drawbeach`` (a drawprism from y = 0 to the points' y), ``fillbox``,
+``fillpoint``, ``shapeout``, ``runlist``, ``newvar``/``newvarcte``/``setvar``,
+``setmknextbound``/``setmknextfluid``/``setmknextauto``, ``setboxlimitmode``,
+``setfrdrawmode`` and the rest of :data:`SUPPORTED`; how each lands on the lattice is in
+``docs/gencase-rules.md``. Every other GenCase command is refused with a clear error (see
+:data:`REFUSED`).
 
 stepsph extension: ``<fillair mk="K">`` (optionally with ``<point>`` and ``<size>``/``<endpoint>``
 children) turns every node still void in the drawing box (or in that box) into fluid of the air
@@ -45,6 +49,46 @@ class SetMk(Command):
 
     kind: str  # "fluid" | "bound" | "void"
     mk: int
+
+
+@dataclass(frozen=True)
+class SetMkNext(Command):
+    """``setmknextbound``/``setmknextfluid next=true|false``: the current mk of that kind one up
+    (``true``) or one down (``false``); after any other kind (or none) mk 0 of that kind
+    (GenCase v5.0.229)."""
+
+    kind: str  # "bound" | "fluid"
+    step: int  # +1 | -1
+
+
+@dataclass(frozen=True)
+class SetMkAuto(Command):
+    """``setmknextauto auto=true|false``: with ``true`` every drawing after it takes the next mk
+    of its kind (GenCase v5.0.229: each segment of a drawlines, each face of a drawbox in the
+    order bottom, top, front, back, right, left, every other shape once; points and fills
+    keep the mk)."""
+
+    auto: bool
+
+
+@dataclass(frozen=True)
+class SetFreeDraw(Command):
+    """``setfrdrawmode auto=true|false``: GenCase's free drawing, shapes placed off the lattice
+    (stepsph: the cylinders of a 2-D case whose axis is along y, see
+    :meth:`xmlcase.draw.Drawer._free_cylinder`; other shapes stay on the lattice)."""
+
+    auto: bool
+
+
+@dataclass(frozen=True)
+class SetBoxLimit(Command):
+    """``setboxlimitmode mode=inner|full``: which nodes of its box a ``fillbox`` may fill: the
+    inner ones (GenCase's default, the box's limits excluded) or all of them (the nodes
+    nearest its corners included; GenCase v5.0.229: fillbox 0..1 x 0..0.5 at dp 0.1 fills
+    x 0.1..0.9, z 0.1..0.5 of a tank, 45 nodes, with full; nothing from a seed on z 0.5
+    with inner)."""
+
+    mode: str  # "inner" | "full"
 
 
 @dataclass(frozen=True)
@@ -213,23 +257,20 @@ SUPPORTED = (
     "runlist", "newvar", "newvarcte", "setvar", "fillair", "rotateline", "matrixsave",
     "matrixload", "drawsphere", "drawcylinder", "redraw", "redrawbox", "redrawnear",
     "redrawnearbox", "setactive", "resetdraw", "fillvoidpoint", "drawfilestl", "drawfilevtk",
-    "drawfileply",
-    *("cellsout", "pointsmkout", "printf", "setfrdrawmode", "setnormalinvert",
-      "setboxlimitmode", "setmknextbound", "setmknextauto", "dpctessave", "varssave",
+    "drawfileply", "drawbeach", "setboxlimitmode", "setmknextbound", "setmknextfluid",
+    "setmknextauto", "setfrdrawmode",
+    *("cellsout", "pointsmkout", "printf", "setnormalinvert", "dpctessave", "varssave",
       "varsload"),
 )
 #: GenCase commands that change no particle: read and skipped (``cellsout``/``printf`` write
-#: debug output; ``setnormalinvert``, ``setfrdrawmode`` act on shapes for mDBC normals;
-#: ``setboxlimitmode``, ``setmknextbound``/``setmknextauto`` change how later commands pick mks
-#: and box limits in ways stepsph does not model: these warn).
-NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setfrdrawmode",
-                          "setnormalinvert", "dpctessave", "varssave", "varsload"})
-WARN_IGNORED = frozenset({"setboxlimitmode", "setmknextbound", "setmknextauto"})
+#: debug output; ``setnormalinvert`` acts on shapes for mDBC normals)
+NO_PARTICLES = frozenset({"cellsout", "pointsmkout", "printf", "setnormalinvert",
+                          "dpctessave", "varssave", "varsload"})
 #: GenCase commands recognised but refused (not implemented by stepsph's gencase).
 REFUSED = (
     "setpattern", "rotateadv", "statesave", "stateload", "drawtriangle", "drawquadri",
     "drawtrianglesstrip", "drawtrianglesfan", "drawtriangles", "drawfigure", "drawpyramid",
-    "drawbeach", "drawellipsoid", "drawwave", "drawfilevtm", "drawfilecsv", "drawbathymetry",
+    "drawellipsoid", "drawwave", "drawfilevtm", "drawfilecsv", "drawbathymetry",
     "fillfigure", "fillprism", "clipdomain", "clipplane", "clipbox", "abort", "newvarstr",
 )
 #: Attributes GenCase ignores on every command (names for the user, comments, mDBC hints)
@@ -434,9 +475,23 @@ def parse_commands(
             r.define_variables(c)
         elif tag in NO_PARTICLES:
             continue
-        elif tag in WARN_IGNORED:
-            r.warn(c, f"<{tag}> is read and ignored by stepsph gencase (particles are placed "
-                   "as without it)")
+        elif tag == "setfrdrawmode":
+            r.check_attrs(c, {"auto"})
+            out.append(SetFreeDraw(line, bool(r.get_bool(c, "auto", False))))
+        elif tag in ("setmknextbound", "setmknextfluid"):
+            r.check_attrs(c, {"next"})
+            out.append(SetMkNext(line, tag[9:], 1 if r.get_bool(c, "next", True) else -1))
+        elif tag == "setmknextauto":
+            r.check_attrs(c, {"auto"})
+            out.append(SetMkAuto(line, bool(r.get_bool(c, "auto", True))))
+        elif tag == "setboxlimitmode":
+            r.check_attrs(c, {"mode"})
+            mode = (c.get("mode") or "").strip().lower()
+            if mode not in ("inner", "full"):
+                raise r.error(c, f"unknown box limit mode {mode!r}", attr="mode",
+                              expected="inner or full",
+                              suggestion=nearest(mode, ["inner", "full"]))
+            out.append(SetBoxLimit(line, mode))
         elif tag in ("setmkfluid", "setmkbound"):
             r.check_attrs(c, {"mk", "name"})
             out.append(SetMk(line, tag[5:], r.get_int(c, "mk", required=True, minimum=0)))
@@ -585,6 +640,19 @@ def parse_commands(
                 raise r.error(c, f"drawprism has an odd number of points ({len(pts)})",
                               expected="base points followed by as many top points")
             names = tuple(range(1, len(pts) // 2 + 3))  # 1 base, 2 top, 3 + k side k
+            mask = frozenset(names) - _face_mask(r, c, names)  # type: ignore[arg-type]
+            out.append(DrawPrism(line, pts, mask))  # type: ignore[arg-type]
+        elif tag == "drawbeach":
+            # GenCase's beach: the profile (x, z) swept from y = 0 to the points' y, drawn as
+            # the drawprism of base (x, 0, z) and top (x, y, z) with its face mask (GenCase
+            # v5.0.229 gives the same particles for both)
+            r.check_attrs(c, {"mask"})
+            top = _points(r, c, 3)
+            if len({p[1] for p in top}) != 1:
+                raise r.error(c, "drawbeach points have different y",
+                              expected="every <point> with the same y (the beach's width)")
+            pts = tuple((x, 0.0, z) for x, _, z in top) + top
+            names = tuple(range(1, len(top) + 3))
             mask = frozenset(names) - _face_mask(r, c, names)  # type: ignore[arg-type]
             out.append(DrawPrism(line, pts, mask))  # type: ignore[arg-type]
         elif tag == "drawextrude":

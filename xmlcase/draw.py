@@ -29,27 +29,35 @@ from xmlcase.commands import (
     FillAir,
     Redraw,
     SetActive,
+    SetBoxLimit,
     SetDrawMode,
+    SetFreeDraw,
     SetMk,
+    SetMkAuto,
+    SetMkNext,
     ShapeOut,
     Transform,
 )
 from xmlcase.lattice import (
     BOUND,
     FLUID,
+    LINE_REACH,
     TOL,
     VOID,
     DrawError,
     Lattice,
-    points_in_polygon,
-    select_extrusion,
+    polygon_frame,
+    select_faces,
     select_line,
-    select_polygon,
+    select_prism_inside,
 )
 
 _STATE = {"fluid": FLUID, "bound": BOUND, "void": VOID}
 _FACE_AXIS = {"left": (0, 0), "right": (0, 1), "front": (1, 0), "back": (1, 1),
               "bottom": (2, 0), "top": (2, 1)}
+#: the order GenCase draws a box's faces in (the later wins shared nodes; with setmknextauto
+#: each takes the next mk): GenCase v5.0.229
+_FACE_ORDER = ("bottom", "top", "front", "back", "right", "left")
 
 
 @dataclass
@@ -64,6 +72,20 @@ class Shapes:
         self.points.append(np.asarray(pts, dtype=np.float64))
         self.cells.setdefault(kind, []).append(np.asarray(conn, dtype=np.int64) + self.n)
         self.n += len(pts)
+
+
+#: Free drawing (``setfrdrawmode``): a lattice particle this close to a free particle gives
+#: way to the one drawn later (GenCase v5.0.229: removed at <= 0.735 dp, kept at >= 0.752 dp)
+FREE_CLEARANCE = 0.75
+
+
+@dataclass
+class FreeParticles:
+    """Particles placed off the lattice by a free drawing: positions (m, 3), kind and mk."""
+
+    pos: np.ndarray
+    state: int
+    mk: int
 
 
 @dataclass
@@ -85,6 +107,13 @@ class DrawState:
     #: ``setactive drawpoints``: false while a drawing only describes shapes (mDBC normals)
     drawpoints: bool = True
     saved: np.ndarray | None = None  # matrixsave
+    #: ``setmknextauto``: every drawing takes the next mk
+    auto_mk: bool = False
+    #: ``setboxlimitmode``: "inner" (a fillbox fills its box's inner nodes) or "full"
+    box_limit: str = "inner"
+    #: ``setfrdrawmode``: shapes placed off the lattice, and the particles so placed
+    free_draw: bool = False
+    free: list[FreeParticles] = field(default_factory=list)
     #: notes for the user (a fill that reached the drawing box limits, ignored commands, ...)
     warnings: list[str] = field(default_factory=list)
 
@@ -137,15 +166,22 @@ def _mesh_triangles(cmd: DrawFile) -> np.ndarray:
         raise DrawError(f"mesh file {cmd.path.name} holds no triangles")
     tri = pts[np.concatenate(tris)]
     flat = tri.reshape(-1, 3)
-    for op, vec in cmd.steps:
-        if op == "scale":
-            flat = flat * np.asarray(vec)
-        elif op == "move":
-            flat = flat + np.asarray(vec)
-        else:  # rotate about x, then y, then z (degrees)
-            for ax, ang in zip(((1, 0, 0), (0, 1, 0), (0, 0, 1)), vec, strict=True):
-                if ang:
-                    flat = _apply(_rotation(ang, ax), flat)
+    # GenCase scales, then turns, then moves, whatever the order of the children (v5.0.229:
+    # drawmove before or after drawscale/drawrotate places a cube at the same nodes)
+    for want in ("scale", "rotate", "move"):
+        for op, vec in cmd.steps:
+            if op != want:
+                continue
+            if op == "scale":
+                flat = flat * np.asarray(vec)
+            elif op == "move":
+                flat = flat + np.asarray(vec)
+            else:
+                # counter-clockwise (unlike <rotate>) about y, then x, then z, in degrees
+                # (GenCase v5.0.229: a cube turned angx 30, angy 20, angz 10)
+                for ax in (1, 0, 2):
+                    if vec[ax]:
+                        flat = _apply(_rotation(vec[ax], tuple(np.eye(3)[ax])), flat)
     return flat.reshape(-1, 3, 3)
 
 
@@ -191,6 +227,7 @@ class Drawer:
                 self._one(cmd)
             except DrawError as exc:
                 raise DrawError(f"line {cmd.line}: {exc}") from None
+        self._settle_free()
         return self.st
 
     # -- dispatch ----------------------------------------------------------------------------
@@ -198,6 +235,20 @@ class Drawer:
         st = self.st
         if isinstance(cmd, SetMk):
             st.state, st.mk, st.has_mk = _STATE[cmd.kind], cmd.mk, True
+        elif isinstance(cmd, SetMkNext):
+            if st.has_mk and st.state == _STATE[cmd.kind]:
+                if st.mk + cmd.step < 0:
+                    raise DrawError(f"setmknext{cmd.kind} next=false below mk{cmd.kind} 0")
+                st.mk += cmd.step
+            else:
+                st.state, st.mk = _STATE[cmd.kind], 0
+            st.has_mk = True
+        elif isinstance(cmd, SetMkAuto):
+            st.auto_mk = cmd.auto
+        elif isinstance(cmd, SetBoxLimit):
+            st.box_limit = cmd.mode
+        elif isinstance(cmd, SetFreeDraw):
+            st.free_draw = cmd.auto
         elif isinstance(cmd, SetDrawMode):
             st.mode = cmd.mode
         elif isinstance(cmd, Transform):
@@ -218,15 +269,21 @@ class Drawer:
             if not st.has_mk:
                 raise DrawError(f"{type(cmd).__name__} before any setmkfluid/setmkbound/"
                                 "setmkvoid")
+            if st.free_draw and not isinstance(cmd, (DrawCylinder, DrawPoints, Fill, Redraw)):
+                st.warnings.append(f"line {cmd.line}: setfrdrawmode: {type(cmd).__name__} is "
+                                   "drawn on the lattice (stepsph places only the cylinders "
+                                   "of a 2-D case off it)")
             if isinstance(cmd, DrawBox):
                 self._box(cmd)
             elif isinstance(cmd, DrawPolygon):
                 self._polygon(cmd)
+                self._advance()
             elif isinstance(cmd, DrawLine):
                 pts = _apply(st.matrix, cmd.points)
                 self._check_inside(pts, "drawline")
                 for a, b in zip(pts[:-1], pts[1:], strict=True):
                     self._sel(select_line(self.lat, a, b))
+                    self._advance()
                 self._shape(pts, "line", np.stack([np.arange(len(pts) - 1),
                                                    np.arange(1, len(pts))], axis=1))
             elif isinstance(cmd, DrawPoints):
@@ -239,18 +296,24 @@ class Drawer:
                 self._shape(pts, "vertex", np.arange(len(pts))[:, None])
             elif isinstance(cmd, DrawPrism):
                 self._prism(cmd)
+                self._advance()
             elif isinstance(cmd, DrawExtrude):
                 self._extrude(cmd)
+                self._advance()
             elif isinstance(cmd, Fill):
                 self._fill(cmd)
             elif isinstance(cmd, DrawSphere):
                 self._sphere(cmd)
+                self._advance()
             elif isinstance(cmd, DrawCylinder):
-                self._cylinder(cmd)
+                if not (st.free_draw and self._free_cylinder(cmd)):
+                    self._cylinder(cmd)
+                self._advance()
             elif isinstance(cmd, Redraw):
                 self._redraw(cmd)
             elif isinstance(cmd, DrawFile):
                 self._mesh(cmd)
+                self._advance()
             else:  # pragma: no cover - parse_commands only yields the types above
                 raise DrawError(f"unsupported command {cmd!r}")
 
@@ -263,7 +326,9 @@ class Drawer:
         elif cmd.op == "scale":
             st.matrix = st.matrix @ np.diag([*cmd.vec, 1.0])
         elif cmd.op == "rotate":
-            rot = _rotation(cmd.angle, cmd.vec)
+            # GenCase turns a positive angle clockwise seen from the tip of the axis (v5.0.229:
+            # rotate ang=40 about +z takes the x axis to (cos 40, -sin 40, 0))
+            rot = _rotation(-cmd.angle, cmd.vec)
             if cmd.center != (0.0, 0.0, 0.0):  # rotateline: about an axis through center
                 t, back = np.eye(4), np.eye(4)
                 t[:3, 3] = cmd.center
@@ -286,6 +351,11 @@ class Drawer:
             st.matrix = st.stack.pop()
 
     # -- helpers -----------------------------------------------------------------------------
+    def _advance(self) -> None:
+        """``setmknextauto``: the drawing just made moves the mk on by one."""
+        if self.st.auto_mk and self.st.state != VOID:
+            self.st.mk += 1
+
     def _sel(self, sel) -> None:
         if sel is not None:
             block, mask = sel
@@ -339,6 +409,7 @@ class Drawer:
                             edges.add((a, b))
             for a, b in sorted(edges):
                 self._sel(select_line(lat, corners[a], corners[b]))
+            self._advance()
             return
         if st.mode == "face" and solid:
             faces = set(_FACE_AXIS)
@@ -352,16 +423,19 @@ class Drawer:
             if solid:
                 if all(r1 > r0 for r0, r1 in ranges):
                     lat.assign(tuple(slice(r0, r1) for r0, r1 in ranges), st.state, st.mk)
+                self._advance()
                 return
-            for f in faces:
+            for f in _FACE_ORDER:
+                if f not in faces:
+                    continue
                 ax, side = _FACE_AXIS[f]
                 layer = lat.layer_index(ax, hi[ax] if side else lo[ax])
-                if layer is None:
-                    continue
                 idx = [slice(r0, r1) for r0, r1 in ranges]
-                idx[ax] = slice(layer, layer + 1)
-                if all(s.stop > s.start for s in idx):
-                    lat.assign(tuple(idx), st.state, st.mk)
+                if layer is not None:
+                    idx[ax] = slice(layer, layer + 1)
+                    if all(s.stop > s.start for s in idx):
+                        lat.assign(tuple(idx), st.state, st.mk)
+                self._advance()
             return
         # general (rotated) box: test nodes in the local frame
         inv = np.linalg.inv(st.matrix)
@@ -375,125 +449,184 @@ class Drawer:
         scale = np.linalg.norm(st.matrix[:3, :3], axis=0)  # world length of local unit axes
         tol = TOL * lat.dp / scale
         lo_l, hi_l = p0, p0 + size
-        # full mode: the box and its surface layer, nodes within dp/2 outside, as for an
-        # axis-aligned box (whose corners go to the nearest node)
-        grow = half * (1 + TOL) / scale if st.mode == "full" else tol
-        inside = np.all((q >= lo_l - grow) & (q <= hi_l + grow), axis=1)
-        if solid:
-            self.lat.assign_mask(block, inside.reshape(shape), st.state, st.mk)
+        inside = np.all((q >= lo_l - tol) & (q <= hi_l + tol), axis=1).reshape(shape)
+        if solid and st.mode == "solid":
+            # GenCase's solid mode of a rotated box is not reproduced (it keeps fewer nodes
+            # than these): the nodes inside the box
+            self.lat.assign_mask(block, inside, st.state, st.mk)
+            self._advance()
             return
-        mask = np.zeros(len(q), dtype=bool)
-        for f in faces:
-            ax, side = _FACE_AXIS[f]
-            plane = hi_l[ax] if side else lo_l[ax]
-            d = (q[:, ax] - plane) * scale[ax]  # world distance (orthogonal transforms)
-            other = [a for a in range(3) if a != ax]
-            ok = (d >= -half * (1 + TOL)) & (d < half * (1 - TOL))
-            for a in other:
-                ok &= (q[:, a] >= lo_l[a] - tol[a]) & (q[:, a] <= hi_l[a] + tol[a])
-            mask |= ok
-        self.lat.assign_mask(block, mask.reshape(shape), st.state, st.mk)
+        # the faces (all six for a full box): each face a planar quad drawn as two triangles
+        # by select_faces; full mode adds the nodes inside (GenCase v5.0.229: a box
+        # 1 x 0.3 x 0.2 at dp 0.1 turned 40 degrees about z gives 135 nodes)
+        if solid:
+            self.lat.assign_mask(block, inside, st.state, st.mk)
+        for f in _FACE_ORDER:
+            if solid or f in faces:
+                ax, side = _FACE_AXIS[f]
+                b1, b2 = (1 << a for a in range(3) if a != ax)
+                c0 = side << ax
+                quad = corners[[c0, c0 | b1, c0 | b1 | b2, c0 | b2]]
+                self._sel(select_faces(lat, np.stack([quad[[0, 1, 2]], quad[[0, 2, 3]]])))
+                if not solid:
+                    self._advance()
+        if solid:
+            self._advance()
+
+    def _round_shape(self, pts: np.ndarray, radius: float) -> tuple[np.ndarray, float, float]:
+        """GenCase's round shapes sit on the lattice: the points go to their nearest nodes (the
+        y of a 2-D case kept), the radius to a whole number of dp for the surface layer; the
+        solid keeps the radius as given. Returns (points, surface radius, solid radius)."""
+        lat = self.lat
+        snapped = lat.origin + np.floor((pts - lat.origin) / lat.dp + 0.5) * lat.dp
+        if lat.dim == 2:
+            snapped[:, 1] = pts[:, 1]
+        return snapped, math.floor(radius / lat.dp + 0.5) * lat.dp, radius
 
     def _sphere(self, cmd: DrawSphere) -> None:
-        """Ball: nodes with ``|p - c| <= r``; face mode: the layer ``r - dp/2 <= |p - c| <
-        r + dp/2``."""
+        """Ball (solid: ``|p - c| <= r``), its surface layer (face: ``| |p - c| - R | < 0.6
+        dp``) or both (full: ``|p - c| < R + 0.6 dp``), with the centre ``c`` on its nearest
+        node and ``R`` the radius rounded to whole dp (GenCase v5.0.229: centre 0.509, radius
+        0.486 at dp 0.02 gives 8810 face, 62525 full and 60245 solid nodes)."""
         lat = self.lat
-        c = _apply(self.st.matrix, [cmd.center])[0]
+        c0 = _apply(self.st.matrix, [cmd.center])[0]
         scale = float(np.cbrt(abs(np.linalg.det(self.st.matrix[:3, :3]))))
-        rad = cmd.radius * scale
-        self._check_inside(np.stack([c - rad, c + rad]), "drawsphere")
-        block = lat.bbox_block(np.stack([c - rad, c + rad]), 0.5 * lat.dp)
+        self._check_inside(np.stack([c0 - cmd.radius * scale, c0 + cmd.radius * scale]),
+                           "drawsphere")
+        cs, rad, solid_rad = self._round_shape(c0[None, :], cmd.radius * scale)
+        c = cs[0]
+        reach = LINE_REACH * lat.dp
+        ext = max(rad, solid_rad) + reach
+        block = lat.bbox_block(np.stack([c - ext, c + ext]), 0.0)
         if block is None:
             return
-        p = lat.block_points(block)
-        d = np.linalg.norm(p - c, axis=-1)
-        half = 0.5 * lat.dp
+        d = np.linalg.norm(lat.block_points(block) - c, axis=-1)
         if self.st.mode == "face":
-            mask = (d >= rad - half * (1 + TOL)) & (d < rad + half * (1 - TOL))
+            mask = np.abs(d - rad) < reach
         elif self.st.mode == "full":
-            # full: the ball and its surface layer, nodes within dp/2 outside (r = 5 dp gives
-            # 739 nodes, a ball of 5.5 dp; GenCase v5.0.229)
-            mask = d <= rad + half * (1 + TOL)
+            mask = (d < rad + reach) | (d <= solid_rad * (1 + TOL))
         else:
-            mask = d <= rad + TOL * lat.dp
+            mask = d <= solid_rad * (1 + TOL)
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
     def _cylinder(self, cmd: DrawCylinder) -> None:
-        """Solid cylinder (full/solid, nothing masked) or its faces: the side layer within dp/2
-        of the radius, caps one layer thick at each end."""
+        """Solid cylinder (full/solid, nothing masked) or its faces, with the axis ends on their
+        nearest nodes and the radius R rounded to whole dp for the surfaces, as
+        :meth:`_sphere`: the side is the layer ``|radial - R| < 0.6 dp`` between the ends, a
+        cap the disc ``radial <= radius`` within 0.6 dp of its end plane; full mode is the
+        solid and its surface layer (GenCase v5.0.229: radius 5 dp, length 10 dp gives 1067
+        full, 518 face nodes and 457 without the bottom)."""
         lat = self.lat
-        p1, p2 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        ends0 = _apply(self.st.matrix, [cmd.p1, cmd.p2])
+        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
+        r0 = cmd.radius * scale
+        self._check_inside(np.concatenate([ends0 - r0, ends0 + r0]), "drawcylinder")
+        (p1, p2), rad, solid_rad = self._round_shape(ends0, r0)
         axis = p2 - p1
         length = float(np.linalg.norm(axis))
         if length == 0:
             raise DrawError("drawcylinder: the two points coincide")
         ea = axis / length
-        scale = float(np.linalg.norm(self.st.matrix[:3, 0]))
-        rad = cmd.radius * scale
-        ends = np.stack([p1 - rad, p1 + rad, p2 - rad, p2 + rad])
-        self._check_inside(ends, "drawcylinder")
-        half = 0.5 * lat.dp
-        block = lat.bbox_block(ends, half)
+        reach = LINE_REACH * lat.dp
+        ext = max(rad, solid_rad) + reach
+        block = lat.bbox_block(np.stack([p1 - ext, p1 + ext, p2 - ext, p2 + ext]), 0.0)
         if block is None:
             return
         q = lat.block_points(block) - p1
         t = q @ ea
         radial = np.linalg.norm(q - t[..., None] * ea, axis=-1)
-        tol = TOL * lat.dp
+        along = (t >= 0) & (t <= length)
         solid = self.st.mode in ("full", "solid") and len(cmd.faces) == 3
+        mask = np.zeros(t.shape, dtype=bool)
         if solid:
-            # full: the cylinder and its surface layer (radius + dp/2: r = 5 dp, length 10 dp
-            # gives 11 x 97 = 1067 nodes; GenCase v5.0.229)
-            grow = half * (1 + TOL) if self.st.mode == "full" else tol
-            mask = (t >= -tol) & (t <= length + tol) & (radial <= rad + grow)
-        else:
-            mask = np.zeros(t.shape, dtype=bool)
-            if "side" in cmd.faces:
-                mask |= ((t >= -tol) & (t <= length + tol) & (radial >= rad - half * (1 + TOL))
-                         & (radial < rad + half * (1 - TOL)))
-            for face, t0 in (("bottom", 0.0), ("top", length)):
-                if face in cmd.faces:
-                    mask |= ((t - t0 >= -half * (1 + TOL)) & (t - t0 < half * (1 - TOL))
-                             & (radial <= rad + tol))
+            mask |= along & (radial <= solid_rad * (1 + TOL))
+            if self.st.mode == "solid":
+                lat.assign_mask(block, mask, self.st.state, self.st.mk)
+                return
+        if solid or "side" in cmd.faces:
+            mask |= along & (np.abs(radial - rad) < reach)
+        for face, t0 in (("bottom", 0.0), ("top", length)):
+            if solid or face in cmd.faces:
+                mask |= (np.abs(t - t0) < reach) & (radial <= solid_rad * (1 + TOL))
         lat.assign_mask(block, mask, self.st.state, self.st.mk)
 
-    def _mesh(self, cmd: DrawFile) -> None:
-        """Triangles of a mesh file as surfaces: per triangle the nodes with signed distance
-        ``-dp/2 <= d < dp/2`` to its plane whose projection lies within dp/2 of the triangle
-        (a closed cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase
-        v5.0.229)."""
-        tri = _mesh_triangles(cmd)
-        tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
+    def _free_cylinder(self, cmd: DrawCylinder) -> bool:
+        """Free drawing of a cylinder across a 2-D case (its axis along y): concentric rings
+        off the lattice, as GenCase (v5.0.229, DualSPHysics' Turek-Hron cases): ``N`` = the
+        radius in whole dp, ring ``k = 1..N`` (face mode: ``N`` only, solid mode ``1..N-1``)
+        of radius ``R k / N`` with ``ceil(2 pi rho / dp)`` particles, the first on +z of the
+        centre, none at the centre; the lattice particles within :data:`FREE_CLEARANCE` dp
+        of them are removed. False (nothing drawn)
+        for any other cylinder, which is then drawn on the lattice."""
+        lat, st = self.lat, self.st
+        p1, p2 = _apply(st.matrix, [cmd.p1, cmd.p2])
+        axis = p2 - p1
+        if lat.dim != 2 or np.linalg.norm(axis[[0, 2]]) > TOL * lat.dp or axis[1] == 0:
+            st.warnings.append(f"line {cmd.line}: setfrdrawmode: only a 2-D cylinder along y "
+                               "is drawn off the lattice; this one is drawn on it")
+            return False
+        rad = cmd.radius * float(np.linalg.norm(st.matrix[:3, 0]))
+        n_rings = int(math.floor(rad / lat.dp + 0.5))
+        first = n_rings if st.mode == "face" else 1
+        last = n_rings - 1 if st.mode == "solid" else n_rings
+        pts = []
+        for k in range(max(first, 1), last + 1):
+            rho = rad * k / n_rings
+            count = math.ceil(2 * math.pi * rho / lat.dp - 1e-9)
+            ang = math.pi / 2 + 2 * math.pi * np.arange(count) / count
+            pts.append(np.stack([p1[0] + rho * np.cos(ang), np.full(count, lat.origin[1]),
+                                 p1[2] + rho * np.sin(ang)], axis=1))
+        if not pts:
+            return True
+        free = np.concatenate(pts)
+        self._check_inside(free, "drawcylinder")
+        near = self._near_free(free)
+        if near is not None:
+            block, mask = near
+            lat.assign_mask(block, mask, VOID, 0)
+        st.free.append(FreeParticles(free, st.state, st.mk))
+        return True
+
+    def _near_free(self, free: np.ndarray):
+        """(block, mask) of the lattice nodes within :data:`FREE_CLEARANCE` dp of ``free``."""
+        from scipy.spatial import cKDTree  # only free drawing needs it
+
         lat = self.lat
-        self._check_inside(tri.reshape(-1, 3), cmd.path.name)
-        half = 0.5 * lat.dp
-        for t in tri:
-            n = np.cross(t[1] - t[0], t[2] - t[0])
-            norm = np.linalg.norm(n)
-            if norm == 0:
-                continue  # degenerate triangle
-            n /= norm
-            block = lat.bbox_block(t, half)
+        reach = FREE_CLEARANCE * lat.dp
+        block = lat.bbox_block(free, reach)
+        if block is None:
+            return None
+        p = lat.block_points(block)
+        d, _ = cKDTree(free).query(p.reshape(-1, 3), distance_upper_bound=reach)
+        return block, (d < reach).reshape(p.shape[:-1])
+
+    def _settle_free(self) -> None:
+        """Free particles within :data:`FREE_CLEARANCE` dp of a lattice particle drawn after
+        them give way (the nodes near them were cleared when they were drawn)."""
+        if not self.st.free:
+            return
+        from scipy.spatial import cKDTree
+
+        lat = self.lat
+        reach = FREE_CLEARANCE * lat.dp
+        for group in self.st.free:
+            block = lat.bbox_block(group.pos, reach)
             if block is None:
                 continue
-            q = lat.block_points(block).reshape(-1, 3) - t[0]
-            d = q @ n
-            # the nodes whose cell the plane crosses: |d| < dp/2 |n|_1, so a sloped face is
-            # one node thick along every axis (a ramp z = 0.3 x, 1 x 1, gives 11 x 14 nodes)
-            w = half * float(np.abs(n).sum())
-            sel = (d >= -w * (1 + TOL)) & (d < w * (1 - TOL))
-            idx = np.nonzero(sel)[0]
-            if not len(idx):
+            taken = lat.state[block] != VOID
+            if not taken.any():
                 continue
-            u = (t[1] - t[0]) / np.linalg.norm(t[1] - t[0])
-            v = np.cross(n, u)
-            poly = np.stack([(t - t[0]) @ u, (t - t[0]) @ v], axis=1)
-            qq = np.stack([q[idx] @ u, q[idx] @ v], axis=1)
-            inside = points_in_polygon(qq, poly, half * (1 + TOL))
-            mask = np.zeros(len(q), dtype=bool)
-            mask[idx[inside]] = True
-            shape = tuple(sl.stop - sl.start for sl in block)
-            lat.assign_mask(block, mask.reshape(shape), self.st.state, self.st.mk)
+            nodes = lat.block_points(block)[taken]
+            d, _ = cKDTree(nodes).query(group.pos, distance_upper_bound=reach)
+            group.pos = group.pos[~(d < reach)]
+
+    def _mesh(self, cmd: DrawFile) -> None:
+        """Triangles of a mesh file as faces (:func:`~xmlcase.lattice.select_faces`; a closed
+        cube 0.02..0.52 at dp 0.1 gives the 6 x 6 x 6 shell, 152 nodes; GenCase v5.0.229)."""
+        tri = _mesh_triangles(cmd)
+        tri = _apply(self.st.matrix, tri.reshape(-1, 3)).reshape(-1, 3, 3)
+        self._check_inside(tri.reshape(-1, 3), cmd.path.name)
+        self._sel(select_faces(self.lat, tri))
 
     def _redraw(self, cmd: Redraw) -> None:
         """Nodes already drawn (of the target kind/mk, in the box, next to the border) take
@@ -545,7 +678,9 @@ class Drawer:
             for i in range(n):
                 self._sel(select_line(self.lat, pts[i], pts[(i + 1) % n]))
             return
-        self._sel(select_polygon(self.lat, pts))
+        # GenCase's polygon: a face (corners snapped, nodes within 0.6 dp; in a 2-D case the
+        # area on the plane)
+        self._sel(select_faces(self.lat, polys=[pts]))
 
     def _prism(self, cmd: DrawPrism) -> None:
         pts = _apply(self.st.matrix, cmd.points)
@@ -566,10 +701,45 @@ class Drawer:
                 for a, b in ((k, (k + 1) % m), (m + k, m + (k + 1) % m), (k, m + k)):
                     self._sel(select_line(self.lat, pts[a], pts[b]))
             return
-        faces = {"base": 1 not in cmd.mask, "top": 2 not in cmd.mask}
-        faces.update({f"side{k}": (k + 3) not in cmd.mask for k in range(m)})
-        solid = self.st.mode in ("full", "solid") and not cmd.mask
-        self._sel(select_extrusion(self.lat, base, vec, solid=solid, faces=faces))
+        self._swept(pts, vec, cmd.mask, can_fill=True)
+
+    def _swept(self, pts: np.ndarray, vec: np.ndarray, mask: frozenset[int] | set[int],
+               can_fill: bool) -> None:
+        """The prism of base ``pts[:m]`` and top ``pts[m:]`` (the base moved by ``vec``):
+        its faces not in ``mask`` (1 base, 2 top, 3 + k the side of base edge k), and, when
+        nothing is masked and ``can_fill``, in full/solid mode the inside."""
+        m = len(pts) // 2
+        base, top = pts[:m], pts[m:]
+        quads = [[k, (k + 1) % m, m + (k + 1) % m, m + k] for k in range(m)]
+        solid = can_fill and self.st.mode in ("full", "solid") and not mask
+        inside = None
+        if solid and float(vec @ polygon_frame(base)[1]) > 0:
+            inside = select_prism_inside(self.lat, base, vec)
+        if solid and self.st.mode == "solid":
+            # solid mode: the nodes strictly inside (GenCase v5.0.229: the prism of the right
+            # triangle 0..1 in x-y, z 0..1, at dp 0.1 gives 9 x 36 = 324 nodes)
+            if inside is not None:
+                tri = []
+                for q in quads:
+                    tri += [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+                on = select_faces(self.lat, pts[np.array(tri)], [base, top],
+                                  reach=TOL * self.lat.dp, snap=False)
+                block, mask = inside
+                if on is not None:
+                    full = np.zeros(self.lat.shape, dtype=bool)
+                    full[on[0]] = on[1]
+                    mask = mask & ~full[block]
+                self._sel((block, mask))
+            return
+        self._sel(inside)
+        # the faces not masked (all of them around a full prism): GenCase's planar faces,
+        # corners on their nearest nodes and the nodes within 0.6 dp (select_faces)
+        keep = []
+        for k, q in enumerate(quads):
+            if k + 3 not in mask:
+                keep += [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+        caps = [poly for f, poly in ((1, base), (2, top)) if f not in mask]
+        self._sel(select_faces(self.lat, pts[np.array(keep, dtype=int).reshape(-1, 3)], caps))
 
     def _extrude(self, cmd: DrawExtrude) -> None:
         pts = _apply(self.st.matrix, cmd.points)
@@ -589,10 +759,10 @@ class Drawer:
             for k in range(m):
                 self._sel(select_line(self.lat, allp[k], allp[m + k]))
             return
-        solid = cmd.closed and self.st.mode in ("full", "solid") and m >= 3
-        faces = {"base": cmd.closed, "top": cmd.closed}
-        self._sel(select_extrusion(self.lat, pts, vec, solid=solid, faces=faces,
-                                   closed=cmd.closed))
+        # GenCase draws an extrusion as the prism of its outline: an open outline its sides
+        # alone (v5.0.229: a 3-point profile swept 0.5 dp ... see test_gencase_drawing)
+        mask = {1, 2} if cmd.closed else {1, 2, 3 + m - 1}
+        self._swept(allp, vec, mask, can_fill=False)
 
     def _fill_air(self, cmd: FillAir) -> None:
         lat = self.lat
@@ -625,9 +795,14 @@ class Drawer:
             p0 = np.asarray(cmd.box[0], dtype=np.float64)
             corners = _apply(st.matrix, [p0, p0 + np.asarray(cmd.box[1])])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
-            region = tuple(slice(*lat.inner_range(ax, lo[ax], hi[ax])) for ax in range(3))
+            pick = lat.inner_range if st.box_limit == "inner" else lat.nearest_range
+            region = tuple(slice(*pick(ax, lo[ax], hi[ax])) for ax in range(3))
             if not all(region[ax].start <= sidx[ax] < region[ax].stop for ax in range(3)):
-                raise DrawError("fillbox seed point is outside the fill box")
+                # GenCase fills nothing (a seed on the box's limit with setboxlimitmode inner)
+                st.warnings.append(f"line {cmd.line}: the fillbox seed point "
+                                   f"{tuple(float(v) for v in seed)} is not inside its box: "
+                                   "nothing filled")
+                return
         codes = [_STATE[m] for m in cmd.modes]
         sub = lat.state[region]
         passable = np.isin(sub, codes)

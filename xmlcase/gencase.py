@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from xmlcase.buffers import ZoneFill, fill_buffers
-from xmlcase.case import Case, MkBlock, resolve_constants
+from xmlcase.case import Case, InitialRotation, MkBlock, resolve_constants
 from xmlcase.draw import Drawer, DrawState
 from xmlcase.errors import CaseError
 from xmlcase.fileio import atomic_write_bytes, atomic_write_text
@@ -144,6 +144,21 @@ def _tait_inplace(out: np.ndarray, depth: np.ndarray, rho0: float, g: float, b: 
     out *= rho0
 
 
+def _rotate_about_axis(pos: np.ndarray, sel: np.ndarray, rot: InitialRotation) -> None:
+    """Turn ``pos[sel]`` by ``rot.angle`` degrees about the axis p1 -> p2 (Rodrigues'
+    rotation), clockwise seen from p2 for a positive angle as GenCase's ``rotate`` (GenCase
+    v5.0.229: RotatedBox's mkbound 3, angle -40 about +z, lands on the positions of its
+    output)."""
+    p1 = np.asarray(rot.p1, dtype=np.float64)
+    k = np.asarray(rot.p2, dtype=np.float64) - p1
+    k /= np.linalg.norm(k)
+    t = -np.radians(rot.angle)
+    q = pos[sel] - p1
+    q = (q * np.cos(t) + np.cross(k, q) * np.sin(t)
+         + np.outer(q @ k, k) * (1 - np.cos(t)))
+    pos[sel] = q + p1
+
+
 def generate(case: Case) -> GenResult:
     """Build the particles of ``case`` (raises :class:`CaseError` on drawing problems)."""
     t0 = time.perf_counter()
@@ -180,11 +195,23 @@ def generate(case: Case) -> GenResult:
     mkc = case.mkconfig
     block_idx: list[np.ndarray] = []
     blocks: list[MkBlock] = []
+    # particles of free drawings (off the lattice) end their mk's block
+    free: dict[tuple[int, int], list[np.ndarray]] = {}
+    for group in draw.free:
+        if len(group.pos):
+            free.setdefault((group.state, group.mk), []).append(group.pos)
+    free_pos = {key: np.concatenate(v) for key, v in free.items()}
+    block_free: list[np.ndarray | None] = []
     begin = 0
     for state, kind in BLOCK_ORDER:
         smask = lat.state == state
         present = np.nonzero(np.bincount(lat.mk[smask], minlength=1))[0]
         if not smask.any():
+            present = np.zeros(0, dtype=np.int64)
+        extra = [mk for st_, mk in free_pos if st_ == state]
+        if extra:
+            present = np.union1d(present, extra).astype(np.int64)
+        if not len(present):
             continue
         for mkrel in present:
             mkrel = int(mkrel)
@@ -199,10 +226,13 @@ def generate(case: Case) -> GenResult:
                     expected=f"mk values below {limit}")
             sel = smask if len(present) == 1 else smask & (lat.mk == mkrel)
             idx = np.flatnonzero(sel)
+            fpos = free_pos.get((state, mkrel))
             block_idx.append(idx)
+            block_free.append(fpos)
+            count = len(idx) + (0 if fpos is None else len(fpos))
             gmk = mkc.global_mk("fluid" if state == FLUID else "bound", mkrel)
-            blocks.append(MkBlock(kind=kind, mk=gmk, mkrel=mkrel, begin=begin, count=len(idx)))
-            begin += len(idx)
+            blocks.append(MkBlock(kind=kind, mk=gmk, mkrel=mkrel, begin=begin, count=count))
+            begin += count
         del smask
     _check_block_mks(case, blocks, gen_warnings)
     for f in fills:
@@ -282,10 +312,12 @@ def generate(case: Case) -> GenResult:
     big = max((b.count for b in blocks if b.zone is None), default=1)
     ibuf = np.empty(big, dtype=np.int64)  # reused scratch: fewer fresh pages per block
     fbuf = np.empty(big, dtype=np.float64)
-    for blk, idx in zip(blocks, block_idx, strict=False):  # buffer blocks come after
-        sl = slice(blk.begin, blk.begin + blk.count)
-        m = blk.count
-        mk[sl] = blk.mk
+    for blk, idx, fpos in zip(blocks, block_idx, block_free, strict=False):  # buffers after
+        mk[blk.begin:blk.begin + blk.count] = blk.mk
+        m = len(idx)
+        sl = slice(blk.begin, blk.begin + m)
+        if fpos is not None:  # free particles: their positions, rho0
+            pos[blk.begin + m:blk.begin + blk.count] = fpos
         col, fb = ibuf[:m], fbuf[:m]
         pidx = idx.copy() if p_lat is not None and blk.kind == "fluid" else None
         np.floor_divide(idx, nz, out=col)  # column index ix * ny + iy
@@ -338,6 +370,9 @@ def generate(case: Case) -> GenResult:
                 rho[blk.begin:blk.begin + blk.count] = ph.rhop0
     vel = np.zeros((n, 3), dtype=np.float64)
     for iv in case.initials:
+        if isinstance(iv, InitialRotation):
+            _rotate_about_axis(pos, mk == mkc.global_mk(iv.kind, iv.mk), iv)
+            continue
         gmk = mkc.global_mk("fluid", iv.mkfluid)
         vel[mk == gmk] = iv.velocity
     zone_arr = None

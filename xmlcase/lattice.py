@@ -6,13 +6,13 @@ plane ``y = pointmin.y``). Each node holds a state (void, bound or fluid) and an
 overwrites the nodes it selects, so **the later drawing wins** where drawings overlap, as in
 DualSPHysics' GenCase.
 
-Node selection rules (closed intervals with a relative tolerance of 1e-6 dp):
+Node selection rules (GenCase v5.0.229's, measured node by node; docs/gencase-rules.md):
 
-* solids (boxes, polygons, prisms): nodes inside or on the shape;
-* planar faces: the one layer of nodes with ``-dp/2 <= d < dp/2`` (``d`` the signed distance to
-  the face plane) whose projection lies on the face, so a face that is on the lattice selects
-  exactly its nodes and any other face one digital layer;
-* lines: nodes within ``dp/2`` of the segment (a digital line that blocks face-connected fills).
+* axis-aligned boxes: corners to the nearest node (full), one node in (solid), faces on the
+  nearest layer;
+* lines and turned or sloped faces (polygons, prism and box faces, mesh triangles): the corners
+  go to their nearest nodes, then the nodes within 0.6 dp (:data:`LINE_REACH`) are taken;
+* solids of turned boxes and prisms: the nodes inside or on the shape (tolerance 1e-6 dp).
 """
 
 from __future__ import annotations
@@ -198,104 +198,127 @@ def segment_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(q - (a + t[:, None] * ab), axis=1)
 
 
+#: A drawn line takes the nodes within this many dp of it (GenCase v5.0.229: lines of 0.01 dp
+#: steps of slope keep every node at distance <= 0.598 dp and none at >= 0.602 dp, 2-D and 3-D)
+LINE_REACH = 0.6
+
+
 def select_line(lat: Lattice, a: np.ndarray, b: np.ndarray):
-    """(block, mask) of the digital line ``a``-``b`` (nodes within dp/2 of the segment)."""
-    half = 0.5 * lat.dp
-    block = lat.bbox_block(np.stack([a, b]), half)
+    """(block, mask) of the digital line ``a``-``b``, as GenCase draws it: both ends go to their
+    nearest node, then every node within :data:`LINE_REACH` dp of the segment between those
+    nodes is taken (GenCase v5.0.229: ``(0, 0)-(1, 0.37)`` at dp 0.1 gives the 15 nodes of the
+    line to ``(1, 0.4)``)."""
+    ends = snap_to_nodes(lat, np.stack([a, b]))
+    reach = LINE_REACH * lat.dp
+    block = lat.bbox_block(ends, reach)
     if block is None:
         return None
     p = lat.block_points(block)
-    d = segment_distance(p.reshape(-1, 3), a, b).reshape(p.shape[:-1])
-    return block, d <= half * (1 + TOL)
+    d = segment_distance(p.reshape(-1, 3), ends[0], ends[1]).reshape(p.shape[:-1])
+    return block, d < reach
 
 
-def select_polygon(lat: Lattice, pts: np.ndarray):
-    """(block, mask) of the nodes on a planar polygon (area, one layer thick)."""
-    o, n, u, v = polygon_frame(pts)
-    half = 0.5 * lat.dp
-    block = lat.bbox_block(pts, half)
+def snap_to_nodes(lat: Lattice, pts: np.ndarray, *, keep_y: bool = False) -> np.ndarray:
+    """``pts`` (m, 3) moved to their nearest lattice nodes: in a 2-D case onto its plane, or
+    with ``keep_y`` keeping their y (faces that cross the plane)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    out = lat.origin + np.floor((pts - lat.origin) / lat.dp + 0.5) * lat.dp
+    if lat.dim == 2:
+        out[:, 1] = pts[:, 1] if keep_y else lat.origin[1]
+    return out
+
+
+def triangle_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance of points ``q`` (m, 3) to the triangle ``a b c`` (its plane where the foot lies
+    inside it, else its nearest edge)."""
+    n = np.cross(b - a, c - a)
+    area2 = float(n @ n)
+    edges = np.min([segment_distance(q, a, b), segment_distance(q, b, c),
+                    segment_distance(q, c, a)], axis=0)
+    if area2 == 0:
+        return edges
+    rel = q - a
+    d = rel @ n / math.sqrt(area2)
+    # barycentric signs of the foot of each point: inside when all three agree with n
+    s1 = np.cross(b - a, rel) @ n
+    s2 = np.cross(c - b, q - b) @ n
+    s3 = np.cross(a - c, q - c) @ n
+    inside = (s1 >= 0) & (s2 >= 0) & (s3 >= 0)
+    return np.where(inside, np.abs(d), edges)
+
+
+def select_faces(lat: Lattice, tri: np.ndarray = (), polys: list[np.ndarray] = (), *,
+                 reach: float | None = None, snap: bool = True):
+    """(block, mask) of planar faces, as GenCase draws the faces of turned boxes, prisms and
+    mesh files: the corners go to their nearest nodes, then every node within
+    :data:`LINE_REACH` dp of a face's plane whose foot lies within that reach of the face is
+    taken (GenCase v5.0.229: the side faces of a box 0.05 x 0.21 turned 40 degrees
+    about z at dp 0.005 are the digital lines of :func:`select_line` on every layer, 120 nodes
+    each). ``tri`` holds triangles (n, 3, 3), ``polys`` planar polygons (m, 3) taken whole (a
+    fan of triangles would cover the outside of a concave one). Zero-area faces draw nothing;
+    in a 2-D case a face parallel to the plane is drawn only on it. ``reach`` (world units)
+    and ``snap=False`` select the nodes on the faces as given instead."""
+    tri = np.asarray(tri, dtype=np.float64).reshape(-1, 3, 3)
+    faces = [t for t in tri] + [np.asarray(p, dtype=np.float64) for p in polys]
+    if snap:
+        faces = [snap_to_nodes(lat, f, keep_y=True) for f in faces]
+    if reach is None:
+        reach = LINE_REACH * lat.dp
+    if not faces:
+        return None
+    block = lat.bbox_block(np.concatenate(faces), reach)
     if block is None:
         return None
-    p = lat.block_points(block).reshape(-1, 3) - o
-    d = p @ n
-    layer = (d >= -half * (1 + TOL)) & (d < half * (1 - TOL))
-    if lat.dim == 2 and abs(n[1]) > 0.999:
-        layer = np.ones_like(layer)  # x-z polygon of a 2-D case: the whole plane
-    poly2 = np.stack([(pts - o) @ u, (pts - o) @ v], axis=1)
-    mask = np.zeros(len(p), dtype=bool)
-    idx = np.nonzero(layer)[0]
-    if len(idx):
-        q = np.stack([p[idx] @ u, p[idx] @ v], axis=1)
-        mask[idx] = points_in_polygon(q, poly2, TOL * lat.dp)
-    shape = tuple(s.stop - s.start for s in block)
-    return block, mask.reshape(shape)
+    p = lat.block_points(block)
+    q = p.reshape(-1, 3)
+    mask = np.zeros(len(q), dtype=bool)
+    for f in faces:
+        try:
+            o, n, u, v = polygon_frame(f)
+        except DrawError:
+            continue  # zero area: GenCase draws nothing
+        if lat.dim == 2 and abs(n[1]) > 1 - 1e-9 and abs(f[0, 1] - lat.origin[1]) > TOL * lat.dp:
+            continue
+        if len(f) == 3:
+            # a slab: within reach of the plane, the foot within reach of the triangle in its
+            # plane (GenCase v5.0.229: a cube turned 30, 20, 10 degrees drawn from an STL
+            # file); the distance to the triangle as well, computed so that nodes at exactly
+            # 0.6 dp fall as GenCase's did in the cases measured (turned boxes)
+            dn = (q - f[0]) @ n
+            foot = q - dn[:, None] * n
+            mask |= (triangle_distance(q, *f) < reach) | (
+                (np.abs(dn) < reach) & (triangle_distance(foot, *f) < reach))
+            continue
+        rel = q - o
+        near = np.abs(rel @ n) < reach
+        idx = np.nonzero(near)[0]
+        poly2 = np.stack([(f - o) @ u, (f - o) @ v], axis=1)
+        inside = np.zeros(len(q), dtype=bool)
+        inside[idx] = points_in_polygon(np.stack([rel[idx] @ u, rel[idx] @ v], axis=1), poly2,
+                                        0.0)
+        for k in range(len(f)):
+            inside |= segment_distance(q, f[k], f[(k + 1) % len(f)]) < reach
+        mask |= inside
+    return block, mask.reshape(p.shape[:-1])
 
 
-def select_extrusion(
-    lat: Lattice, base: np.ndarray, vec: np.ndarray, *, solid: bool, faces: dict[str, bool],
-    closed: bool = True,
-):
-    """(block, mask) of a polygon ``base`` swept along ``vec``.
-
-    ``solid`` selects the volume; otherwise ``faces`` chooses ``base``, ``top`` and ``side<k>``
-    (side ``k`` is the sweep of edge ``k`` -> ``k+1``; an open outline has no closing edge).
-    """
-    half = 0.5 * lat.dp
-    o, n, u, v = polygon_frame(base) if len(base) >= 3 else (base[0], None, None, None)
-    if n is None or abs(float(vec @ n)) < 1e-12 * max(np.linalg.norm(vec), 1e-300):
-        # open profile in the sweep plane: a frame from the profile direction and vec
-        e1 = base[-1] - base[0]
-        n = np.cross(e1, vec)
-        if np.linalg.norm(n) == 0:
-            raise DrawError("extrusion vector is parallel to the profile")
-        n /= np.linalg.norm(n)
-        u = e1 / np.linalg.norm(e1)
-        v = np.cross(n, u)
-        # for open profiles the plane normal is not the sweep: handled by side faces only
-        if solid:
-            raise DrawError("a solid extrusion needs a closed polygon not parallel to the sweep")
-    allpts = np.concatenate([base, base + vec])
-    block = lat.bbox_block(allpts, half)
+def select_prism_inside(lat: Lattice, base: np.ndarray, vec: np.ndarray):
+    """(block, mask) of the nodes inside or on the prism of the planar polygon ``base`` swept
+    along ``vec`` (not parallel to it)."""
+    o, n, u, v = polygon_frame(base)
+    vn = float(vec @ n)
+    if abs(vn) < 1e-12 * float(np.linalg.norm(vec)):
+        raise DrawError("a solid prism needs a sweep not parallel to its base")
+    block = lat.bbox_block(np.concatenate([base, base + vec]), 0.5 * lat.dp)
     if block is None:
         return None
     shape = tuple(s.stop - s.start for s in block)
     p = lat.block_points(block).reshape(-1, 3)
-    vn = float(vec @ n)
+    t = ((p - o) @ n) / vn  # sweep parameter 0..1
+    q3 = p - o - t[:, None] * vec
     poly2 = np.stack([(base - o) @ u, (base - o) @ v], axis=1)
-    length = np.linalg.norm(vec)
-    ev = vec / length
-    if abs(vn) > 1e-12 * length:
-        t = ((p - o) @ n) / vn  # sweep parameter 0..1
-        q3 = p - o - t[:, None] * vec
-        q = np.stack([q3 @ u, q3 @ v], axis=1)
-    else:
-        # sweep lies in the profile plane: parameter along ev, in-plane coords of the rest
-        t = ((p - o) @ ev) / length
-        q3 = p - o - t[:, None] * vec
-        q = np.stack([q3 @ u, q3 @ v], axis=1)
-    tol_t = half / length
-    in_t = (t >= -TOL) & (t <= 1 + TOL)
+    idx = np.nonzero((t >= -TOL) & (t <= 1 + TOL))[0]
     mask = np.zeros(len(p), dtype=bool)
-    if solid:
-        idx = np.nonzero(in_t)[0]
-        mask[idx] = points_in_polygon(q[idx], poly2, TOL * lat.dp)
-        return block, mask.reshape(shape)
-    # caps: one layer around t = 0 and t = 1 measured along the cap normal
-    hn = half / abs(vn) if abs(vn) > 1e-12 * length else None
-    if hn is not None:
-        for name, t0 in (("base", 0.0), ("top", 1.0)):
-            if faces.get(name, True) and closed:
-                sel = (t - t0 >= -hn * (1 + TOL)) & (t - t0 < hn * (1 - TOL))
-                idx = np.nonzero(sel)[0]
-                mask[idx] |= points_in_polygon(q[idx], poly2, TOL * lat.dp)
-    m = len(base)
-    nedges = m if closed else m - 1
-    sweep_ok = (t >= -tol_t * TOL) & (t <= 1 + tol_t * TOL) if hn is None else in_t
-    for k in range(nedges):
-        if not faces.get(f"side{k}", True):
-            continue
-        a2, b2 = poly2[k], poly2[(k + 1) % m]
-        d = segment_distance(q, a2, b2)
-        mask |= sweep_ok & (d <= half * (1 + TOL))
-    del tol_t
+    mask[idx] = points_in_polygon(np.stack([q3[idx] @ u, q3[idx] @ v], axis=1), poly2,
+                                  TOL * lat.dp)
     return block, mask.reshape(shape)

@@ -2,9 +2,8 @@
 
 The files and their sources are listed in ``tests/data/dsph-cases/SOURCES.md``. Every one must be
 accepted; the particle counts per MK are compared with GenCase's (``GenCase v5.0.229 count``:
-the GenCase binary of DualSPHysics commit 1dfd0cd run on the same file). Files whose counts
-stepsph does not reproduce yet are marked ``xfail(strict=True)``, so a fix shows up as a
-failure that asks for the mark to be removed.
+the GenCase binary of DualSPHysics commit 1dfd0cd run on the same file), and every one
+matches.
 """
 
 from __future__ import annotations
@@ -53,13 +52,6 @@ GENCASE = {
     "v54_CaseDambreakVal2D_Def.xml": {10: 1001, 1: 20000},
     "v54_CaseDambreak_Def.xml": {10: 39993, 11: 2383, 20: 810, 1: 128310},
 }
-#: files whose counts differ from GenCase's today (what differs, for whoever picks it up)
-DIFFERENT = {
-    "flexstruc_CaseTurekHronFSI2_DBC_Def.xml": "drawcylinder faces (mk 12: 1124, GenCase 1131)",
-    "flexstruc_CaseTurekHronFSI2_mDBC_Def.xml": "drawcylinder faces (mk 12: 1124, GenCase 1131)",
-    "v50_RedrawSimple_Def.xml": "drawline rasterisation (mk 10: 137, GenCase 157)",
-    "v50_RotatedBox_Def.xml": "faces of a rotated box (mk 6: 824, GenCase 960)",
-}
 #: the one file too big for the suite at its own dp: run at -dp:0.03 (accepted, not counted)
 COARSE = {"flexstruc_CaseDambreak3D_FSI_Def.xml": 0.03}
 
@@ -91,9 +83,7 @@ def test_gencase_accepts_the_file(name):
                 assert [dict(e.attrib) for e in a.iter()] == [dict(e.attrib) for e in b.iter()]
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=DIFFERENT[n]))
-    if n in DIFFERENT else n for n in sorted(GENCASE)])
+@pytest.mark.parametrize("name", sorted(GENCASE))
 def test_counts_per_mk_match_gencase(name):
     res = generate(load_case(CASES / name))
     assert {b.mk: b.count for b in res.blocks} == GENCASE[name]
@@ -131,3 +121,16 @@ def test_moving_and_floating_boundaries_get_their_types():
     assert parts.get("nb") == "333" and parts.get("nbf") == "151"
     back = load_case(CASES / "v50_CaseOpenFtMove_Def.xml")
     assert back.moving_mkbounds == {1} and back.floating_mkbounds == {2, 3, 4}
+
+
+def test_rotated_box_example_turns_its_boxes_as_gencase():
+    # DualSPHysics' examples/others/RotatedBox: mkbound 2 drawn after rotateline ang=40, mkbound 3
+    # drawn upright and turned by <initials><rotateaxis angle="-40">; particle limits of
+    # GenCase v5.0.229's output (dp 0.005)
+    res = generate(load_case(CASES / "v50_RotatedBox_Def.xml"))
+    pos, mk = res.pset.pos, res.pset.mk
+    drawn, turned = pos[mk == 6], pos[mk == 7]
+    np.testing.assert_allclose(drawn.min(axis=0), [0.385, 0.03, 0.005], atol=1e-9)
+    np.testing.assert_allclose(drawn.max(axis=0), [0.555, 0.225, 0.04], atol=1e-9)
+    np.testing.assert_allclose(turned.min(axis=0), [0.3825, 0.2746, 0.005], atol=1e-4)
+    np.testing.assert_allclose(turned.max(axis=0), [0.5558, 0.4676, 0.04], atol=1e-4)

@@ -205,11 +205,19 @@ def test_drawextrude_profile_surface_3d(tmp_path):
 
 
 def test_drawprism_solid_is_extruded_triangle(tmp_path):
-    pts = [(0, 0, 0), (1, 0, 0), (0, 0, 1), (0, 0.5, 0), (1, 0.5, 0), (0, 0.5, 1)]
+    # base points in right-handed order about the sweep (the top along the base's normal)
+    pts = [(0, 0, 0), (0, 0, 1), (1, 0, 0), (0, 0.5, 0), (0, 0.5, 1), (1, 0.5, 0)]
     cmds = '<setmkfluid mk="0" /><drawprism>' + "".join(
         f'<point x="{x}" y="{y}" z="{z}" />' for x, y, z in pts) + "</drawprism>"
     p = write_case(tmp_path, cmds, pmin="-1 -1 -1", pmax="2 2 2")
     assert gen(p).pset.n == 66 * 6
+    # the other order draws the faces only: the two end triangles (66 nodes each) and, on the
+    # 4 layers between, the triangle's outline (3 x 11 - 3 = 30): 132 + 120 = 252, as
+    # GenCase v5.0.229 gives
+    pts = pts[:1] + pts[2:3] + pts[1:2] + pts[3:4] + pts[5:6] + pts[4:5]
+    cmds = '<setmkfluid mk="0" /><drawprism>' + "".join(
+        f'<point x="{x}" y="{y}" z="{z}" />' for x, y, z in pts) + "</drawprism>"
+    assert gen(write_case(tmp_path, cmds, pmin="-1 -1 -1", pmax="2 2 2")).pset.n == 252
 
 
 def test_mk_numbering_and_order(tmp_path):
@@ -359,9 +367,19 @@ def test_stepped_polygon_count_2d(tmp_path):
 
 def test_stepped_extrusion_count_3d(tmp_path):
     k, ls, hs, dp, width = 3, 0.2, 0.1, 0.05, 0.3
-    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in _staircase(k, ls, hs))
+    layers = round(width / dp) + 1
+    outline = _staircase(k, ls, hs)
+    kw = {"dp": dp, "c0": 10, "pmin": "-0.5 -0.5 -0.5", "pmax": "1 1 1"}
+    # the staircase as a prism (points right-handed about the sweep) is solid
+    ring = outline[::-1]
+    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in ring) + "".join(
+        f'<point x="{x}" y="{width}" z="{z}" />' for x, z in ring)
+    n = gen(write_case(tmp_path, f'<setmkbound mk="0" /><drawprism>{pts}</drawprism>',
+                       **kw)).pset.n
+    assert n == _staircase_nodes(k, ls, hs, dp) * layers
+    # a closed drawextrude is its sides only, as GenCase v5.0.229 draws it: per layer the
+    # outline, perimeter 0.6 + 0.3 + 3 (0.2 + 0.1) = 1.8, 36 nodes
+    pts = "".join(f'<point x="{x}" y="0" z="{z}" />' for x, z in outline)
     cmds = (f'<setmkbound mk="0" /><drawextrude closed="true"><extrude x="0" y="{width}" z="0" />'
             f"{pts}</drawextrude>")
-    p = write_case(tmp_path, cmds, dp=dp, c0=10, pmin="-0.5 -0.5 -0.5", pmax="1 1 1")
-    n = gen(p).pset.n
-    assert n == _staircase_nodes(k, ls, hs, dp) * (round(width / dp) + 1)
+    assert gen(write_case(tmp_path, cmds, **kw)).pset.n == 36 * layers
