@@ -194,11 +194,17 @@ def report(csv_path: Path, png: Path | None) -> None:
         print()
         for q in ("y90_dc", "v90_vc", "q2_q", "eta"):
             p = observed_order(dps, [r[q] for r in single])
+            verdict = ("none (not monotone)" if not math.isfinite(p) else f"{p:.2f}"
+                       + (" (the change grows with refinement: not yet converging)"
+                          if p <= 0 else ""))
             print(f"{q}: observed order over dp {dps[-3]:g}, {dps[-2]:g}, {dps[-1]:g}: "
-                  + (f"{p:.2f}" if math.isfinite(p) else "none (not monotone)"))
-        k = math.log(single[-1]["cpu_s"] / single[0]["cpu_s"]) / math.log(
-            single[0]["dp"] / single[-1]["dp"])
-        print(f"CPU time ~ dp^-{k:.2f} from dp {single[0]['dp']:g} to {single[-1]['dp']:g}")
+                  + verdict)
+        timed = [r for r in single if math.isfinite(r["sphrun_cpu_s"])]
+        if len(timed) >= 2:
+            k = math.log(timed[-1]["sphrun_cpu_s"] / timed[0]["sphrun_cpu_s"]) / math.log(
+                timed[0]["dp"] / timed[-1]["dp"])
+            print(f"solver CPU time ~ dp^-{k:.2f} from dp {timed[0]['dp']:g} to "
+                  f"{timed[-1]['dp']:g}")
     loads = [r["load_before"] for r in rs] + [r["load_after"] for r in rs]
     if loads:
         print(f"\n1-min load average during the runs: {min(loads):.2f} to {max(loads):.2f}")
