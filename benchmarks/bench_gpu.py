@@ -7,8 +7,7 @@ particle):
   in ``benchmarks/bench_dambreak2d.py``: Wendland, Verlet, alpha 0.02, Fourtakas DDT 0.1,
   CFL 0.2) at dp 0.01 (21,001 particles) and scaled to about 250k, 1M and 4M particles;
 * the 3-D dam break (template ``dambreak3d``) at dp 0.005 (about 1.1M particles);
-* the UQ chute (template ``ucchute``) at dp 0.005 -- skipped, with the reason, while
-  inlet/outlet zones are not on the GPU;
+* the UQ chute (template ``ucchute``, inlet and outlet zones) at dp 0.005;
 
 then the 2-D dam-break surge front (``solver.diagnostics.front_series``) of a GPU run against
 a CPU run of the same case, which must agree within 1 %.

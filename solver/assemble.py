@@ -10,14 +10,15 @@ zones never imports ``solver.inflow``; a single-phase case compiles nothing of
 
 Import order of ``solver/`` (each layer imports only layers above it; tested with ``ast``)::
 
-    layout, threads, terms                      slots and codes, threading policy, physics
+    layout, threads, terms, zone_terms          slots and codes, threading policy, physics,
+                                                zone rules
     jitcache                                    cache key (imports threads)
     features, exclusion -> kernels              feature set, exclusion rules (source),
                                                 smoothing kernels (source)
     cpu_terms, cuda_terms                       the sources compiled for the CPU / the GPU
     neighbours, integrators, interact,          CPU kernels, prescribed motion
       multiphase, inflow, motion
-    cuda_kernels                                GPU kernels
+    cuda_kernels, cuda_inflow                   GPU kernels (pair loop, zones)
     stepper                                     one step composed from kernels
     cuda_stepper                                one step on the GPU (device-resident state)
     assemble                                    Features -> kernels, arrays, stepper

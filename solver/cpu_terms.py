@@ -1,5 +1,6 @@
 """The physics source compiled for the CPU: every term of ``solver.terms`` and
-``solver.kernels`` as an inlined ``numba.njit`` function.
+``solver.kernels`` (and the zone rules of ``solver.zone_terms``) as an inlined
+``numba.njit`` function.
 
 Each compiled term's ``py_func`` *is* the function of ``solver.terms`` / ``solver.kernels``
 (tested), so the CPU and GPU backends cannot drift apart. These are module-level jitted
@@ -15,6 +16,7 @@ import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @nj
 from solver import exclusion as _x
 from solver import kernels as _k
 from solver import terms as _t
+from solver import zone_terms as _z
 
 _inline = njit(inline="always", cache=True)
 
@@ -39,7 +41,25 @@ two_phase_pressure = _inline(_t.two_phase_pressure)
 dbc_density = _inline(_t.dbc_density)
 flag_fluid = _inline(_x.flag_fluid)
 flag_boundary = _inline(_x.flag_boundary)
+zone_distance = _inline(_z.zone_distance)
+in_zone_extent = _inline(_z.in_zone_extent)
+near_zone = _inline(_z.near_zone)
+hydrostatic_zone_density = _inline(_z.hydrostatic_zone_density)
+exchange_action = _inline(_z.exchange_action)
+spawn_buffer = _inline(_z.spawn_buffer)
+ghost_node = _inline(_z.ghost_node)
+impose_buffer = _inline(_z.impose_buffer)
+move_buffer = _inline(_z.move_buffer)
+
+
+def _source(name):
+    """The plain-Python function a compiled term was made from."""
+    for mod in (_t, _x, _z):
+        if hasattr(mod, name):
+            return getattr(mod, name)
+    return getattr(_k, name)
+
 
 #: name -> (compiled, source) of every term, for the one-physics-source test
-COMPILED = {name: (obj, getattr(_t, name, None) or getattr(_x, name, None) or getattr(_k, name))
+COMPILED = {name: (obj, _source(name))
             for name, obj in list(globals().items()) if hasattr(obj, "py_func")}

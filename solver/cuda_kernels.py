@@ -51,6 +51,7 @@ from solver.cuda_terms import (
 )
 from solver.features import DensityDT, Kernel, ViscoTreatment
 from solver.layout import (
+    BUFFER,
     C_AK,
     C_B,
     C_BK,
@@ -84,7 +85,7 @@ SCAN_CHUNK = 32
 R_ACE2, R_VEL2, R_VISCDT, R_NOUT, R_BAD = range(5)
 N_REDUCED = 5
 
-#: (DIM, KERNEL, VISCO, DDT, TENSILE, F32) of every pair kernel built in this process
+#: (DIM, KERNEL, VISCO, DDT, TENSILE, F32, INFLOW) of every pair kernel built in this process
 BUILT: list[tuple] = []
 
 
@@ -229,17 +230,19 @@ def eos_tait(n, rho, press, cst):
 
 @cache
 def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  # noqa: N803
-                  F32: bool):  # noqa: N803
+                  F32: bool, INFLOW: bool = False):  # noqa: N803
     """The GPU pair-interaction kernel for one combination of plain constants.
 
     The physics and its references are those of ``solver.interact.make_interact`` (single
-    phase, no zones): momentum, continuity, viscosity (artificial or laminar), density
+    phase): momentum, continuity, viscosity (artificial or laminar), density
     diffusion (every ``DensityDT``), the tensile correction of the cubic kernel, DBC, and
     ``viscdt``. ``F32`` selects float32 pair arithmetic; the pair distance is formed from the
     float64 positions first, so it is as exact as DualSPHysics' cell-relative positions.
+    With ``INFLOW``, inlet/outlet buffer particles (ptype 3) are fluid neighbours of fluid and
+    boundary particles, as on the CPU; their own rates are discarded (``solver.cuda_inflow``).
     Launch with one thread per particle.
     """
-    BUILT.append((DIM, KERNEL, VISCO, DDT, TENSILE, F32))
+    BUILT.append((DIM, KERNEL, VISCO, DDT, TENSILE, F32, INFLOW))
     WENDLAND = int(Kernel.WENDLAND)  # noqa: N806
     ARTIFICIAL = int(ViscoTreatment.ARTIFICIAL)  # noqa: N806
     LAMINAR = int(ViscoTreatment.LAMINAR)  # noqa: N806
@@ -313,7 +316,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                     row = (zz * ncy + yy) * ncx
                     for j in range(cell_begin[row + x0], cell_begin[row + x1 + 1]):
                         ptj = ptype[j]
-                        fluid_j = ptj == FLUID
+                        fluid_j = ptj == FLUID or (INFLOW and ptj == BUFFER)
                         if not (fluid_i or fluid_j):
                             continue  # boundary-boundary pairs: nothing (DBC)
                         drx = FT(xi - pos[j, 0])

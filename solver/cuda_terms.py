@@ -18,6 +18,7 @@ import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any ker
 from solver import exclusion as _x
 from solver import kernels as _k
 from solver import terms as _t
+from solver import zone_terms as _z
 
 _device = cuda.jit(device=True, inline=True)
 
@@ -42,8 +43,26 @@ two_phase_pressure = _device(_t.two_phase_pressure)
 dbc_density = _device(_t.dbc_density)
 flag_fluid = _device(_x.flag_fluid)
 flag_boundary = _device(_x.flag_boundary)
+zone_distance = _device(_z.zone_distance)
+in_zone_extent = _device(_z.in_zone_extent)
+near_zone = _device(_z.near_zone)
+hydrostatic_zone_density = _device(_z.hydrostatic_zone_density)
+exchange_action = _device(_z.exchange_action)
+spawn_buffer = _device(_z.spawn_buffer)
+ghost_node = _device(_z.ghost_node)
+impose_buffer = _device(_z.impose_buffer)
+move_buffer = _device(_z.move_buffer)
+
+
+def _source(name):
+    """The plain-Python function a compiled term was made from."""
+    for mod in (_t, _x, _z):
+        if hasattr(mod, name):
+            return getattr(mod, name)
+    return getattr(_k, name)
+
 
 #: name -> (device function, source) of every term, for the one-physics-source test
-COMPILED = {name: (obj, getattr(_t, name, None) or getattr(_x, name, None) or getattr(_k, name))
+COMPILED = {name: (obj, _source(name))
             for name, obj in list(globals().items())
             if hasattr(obj, "py_func") and not name.startswith("_")}

@@ -71,7 +71,19 @@ import numpy as np
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
-from solver.cpu_terms import cubic_w, wendland_w
+from solver.cpu_terms import (
+    cubic_w,
+    exchange_action,
+    ghost_node,
+    hydrostatic_zone_density,
+    impose_buffer,
+    in_zone_extent,
+    move_buffer,
+    near_zone,
+    spawn_buffer,
+    wendland_w,
+    zone_distance,
+)
 from solver.layout import (
     BUFFER,
     C_AK,
@@ -90,24 +102,48 @@ from solver.layout import (
     P_RHO0,
 )
 
-#: ``zone`` value of a particle outside every zone (xmlcase.particleset)
-NO_ZONE = 255
-
-# Columns of the float zone table (internal axes: x, z in 2-D; x, y, z in 3-D).
-F_ORIGIN, F_DIR, F_E1, F_E2 = 0, 3, 6, 9
-F_WIDTH, F_VEL, F_E1LEN2, F_E2LEN2, F_DP = 12, 13, 14, 15, 16
-NF = 17
-# Columns of the integer zone table.
-I_VMODE, I_RMODE, I_ZMODE, I_REMOVE, I_REFILL, I_TREAT, I_NEDGES, I_PHASE = range(8)
-NI = 8
-# Counter columns.
-ENTERED, LEFT, CREATED, REMOVED = range(4)
-COUNTER_NAMES = ("entered", "left", "created", "removed")
-
-V_FIXED, V_EXTRAPOLATED = 0, 2
-R_FIXED, R_HYDROSTATIC, R_EXTRAPOLATED = 0, 1, 2
-Z_NONE, Z_FIXED, Z_COMPUTED = -1, 0, 2
-T_NONE, T_CONVERT, T_REMOVE = 0, 1, 2
+# The zone tables' columns and codes (shared with the GPU kernels); some only re-exported, under
+# the names callers and tests use (solver.inflow.T_REMOVE, ...).
+from solver.zone_terms import (  # noqa: F401
+    A_ENTER,
+    A_ENTER_SPAWN,
+    A_LEAVE,
+    A_LEAVE_REMOVE,
+    A_NONE,
+    A_REMOVE,
+    COUNTER_NAMES,
+    CREATED,
+    ENTERED,
+    F_DIR,
+    F_DP,
+    F_E1,
+    F_E1LEN2,
+    F_E2,
+    F_E2LEN2,
+    F_ORIGIN,
+    F_VEL,
+    F_WIDTH,
+    I_PHASE,
+    I_RMODE,
+    I_VMODE,
+    I_ZMODE,
+    LEFT,
+    NF,
+    NI,
+    NO_ZONE,
+    R_EXTRAPOLATED,
+    R_FIXED,
+    R_HYDROSTATIC,
+    REMOVED,
+    T_CONVERT,
+    T_NONE,
+    T_REMOVE,
+    V_EXTRAPOLATED,
+    V_FIXED,
+    Z_COMPUTED,
+    Z_FIXED,
+    Z_NONE,
+)
 
 
 @dataclass(frozen=True)
@@ -169,33 +205,6 @@ def zone_tables(zones: tuple[ZoneSpec, ...], dp: float) -> tuple[np.ndarray, np.
 
 
 @njit(inline="always", cache=True)
-def _dist(pos, i, zf, k):
-    """Signed distance ``(r_i - origin) . direction`` of particle i to zone k's plane."""
-    dim = pos.shape[1]
-    d = 0.0
-    for c in range(dim):
-        d += (pos[i, c] - zf[k, F_ORIGIN + c]) * zf[k, F_DIR + c]
-    return d
-
-
-@njit(inline="always", cache=True)
-def _in_extent(pos, i, zf, zi, k):
-    """Whether the projection of particle i on zone k's plane lies within the zone."""
-    dim = pos.shape[1]
-    s1 = 0.0
-    s2 = 0.0
-    for c in range(dim):
-        rel = pos[i, c] - zf[k, F_ORIGIN + c]
-        s1 += rel * zf[k, F_E1 + c]
-        s2 += rel * zf[k, F_E2 + c]
-    if s1 < 0.0 or s1 > zf[k, F_E1LEN2]:
-        return False
-    if zi[k, I_NEDGES] > 1 and (s2 < 0.0 or s2 > zf[k, F_E2LEN2]):
-        return False
-    return True
-
-
-@njit(inline="always", cache=True)
 def _w_at(x, y, z, pos, j, dim, support2, h, ak, wendland):
     """Kernel value ``W(|r - r_j|)`` at the point ``r = (x, y, z)`` (``y`` unused in 2-D), 0
     outside the support."""
@@ -219,67 +228,43 @@ def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, 
     ``vel_m1``/``rho_m1``), copied for a spawned particle. ``phase`` is empty in a single-phase
     run; in a two-phase run a spawned particle keeps its parent's phase and fluid of the other
     phase than a zone's is removed, never converted, when it enters that zone's buffer.
-    Returns ``(new n, next id)``.
+    Spawned particles take the ids ``next_id, next_id + 1, ...`` in the order of their
+    parents' ids. Returns ``(new n, next id)``.
     """
-    dim = pos.shape[1]
-    nz = zf.shape[0]
     two_phase = phase.shape[0] > 0
     m = n
     for i in range(n):
         if outflag[i] != 0:
             continue
-        if ptype[i] == BUFFER:
-            k = zone[i]
-            d = _dist(pos, i, zf, k)
-            z = pos[i, dim - 1]
-            # Half a spacing of slack: the rows sit on the lattice and the surface bobs.
-            zs = zsurf[k] + 0.5 * zf[k, F_DP]
-            if zi[k, I_REMOVE] != 0 and zs == zs and z > zs:
-                outflag[i] = OUT_ZONE
-                counts[k, REMOVED] += 1
-            elif d >= 0.0:
-                ptype[i] = 1
-                zone[i] = NO_ZONE
-                counts[k, ENTERED] += 1
-                w = zf[k, F_WIDTH]
-                znew = z - w * zf[k, F_DIR + dim - 1]
-                if zi[k, I_REFILL] == 0 or not (zs == zs) or znew < zs:
-                    for c in range(dim):
-                        pos[m, c] = pos[i, c] - w * zf[k, F_DIR + c]
-                        vel[m, c] = vel[i, c]
-                        hist_v[m, c] = vel[i, c]
-                    rho[m] = rho[i]
-                    hist_r[m] = rho[i]
-                    mass[m] = mass[i]
-                    ptype[m] = BUFFER
-                    mk[m] = mk[i]
-                    zone[m] = k
-                    if two_phase:
-                        phase[m] = phase[i]
-                    idp[m] = next_id
-                    outflag[m] = 0
-                    next_id += 1
-                    counts[k, CREATED] += 1
-                    m += 1
-            elif d < -zf[k, F_WIDTH]:
-                outflag[i] = OUT_ZONE
-                counts[k, REMOVED] += 1
-        elif ptype[i] == 1:
-            for k in range(nz):
-                if zi[k, I_TREAT] == T_NONE:
-                    continue
-                d = _dist(pos, i, zf, k)
-                if d < 0.0 and d >= -zf[k, F_WIDTH] and _in_extent(pos, i, zf, zi, k):
-                    if zi[k, I_TREAT] == T_CONVERT and (not two_phase
-                                                        or phase[i] == zi[k, I_PHASE]):
-                        ptype[i] = BUFFER
-                        zone[i] = k
-                    else:
-                        outflag[i] = OUT_ZONE
-                        counts[k, REMOVED] += 1
-                    counts[k, LEFT] += 1
-                    break
-    return m, next_id
+        act, k = exchange_action(pos, i, ptype[i], zone[i], zf, zi, zsurf,
+                                 phase[i] if two_phase else 0, two_phase)
+        if act == A_NONE:
+            continue
+        if act == A_REMOVE or act == A_LEAVE_REMOVE:
+            outflag[i] = OUT_ZONE
+            counts[k, REMOVED] += 1
+        if act == A_LEAVE or act == A_LEAVE_REMOVE:
+            counts[k, LEFT] += 1
+        if act == A_LEAVE:
+            ptype[i] = BUFFER
+            zone[i] = k
+        if act == A_ENTER or act == A_ENTER_SPAWN:
+            ptype[i] = 1
+            zone[i] = NO_ZONE
+            counts[k, ENTERED] += 1
+        if act == A_ENTER_SPAWN:
+            spawn_buffer(i, m, k, pos, vel, rho, mass, ptype, mk, idp, zone, outflag, hist_v,
+                         hist_r, zf)
+            if two_phase:
+                phase[m] = phase[i]
+            counts[k, CREATED] += 1
+            m += 1
+    # New ids in the order of the parents' ids, not of the array (which differs between the
+    # CPU's stable and the GPU's unstable cell sort), so both backends number alike.
+    rank = np.argsort(idp[n:m])
+    for r in range(m - n):
+        idp[n + rank[r]] = next_id + r
+    return m, next_id + (m - n)
 
 
 @njit(cache=True)
@@ -297,8 +282,8 @@ def computed_zsurf(n, pos, ptype, phase, zf, zi, h, zsurf):
         for i in range(n):
             if ptype[i] != 1 or (two_phase and phase[i] != 0):
                 continue
-            d = _dist(pos, i, zf, k)
-            if d >= 0.0 and d <= zf[k, F_WIDTH] and _in_extent(pos, i, zf, zi, k):
+            d = zone_distance(pos, i, zf, k)
+            if d >= 0.0 and d <= zf[k, F_WIDTH] and in_zone_extent(pos, i, zf, zi, k):
                 zmax = max(zmax, pos[i, dim - 1])
         zsurf[k] = zmax
 
@@ -336,34 +321,27 @@ def zone_impose(n, pos, vel, rho, mass, ptype, zone, phase, cell_begin, grid, cs
         if ptype[i] == 0 and zone[i] != NO_ZONE:
             # A wall in the zone's slab: density imposed, never below rho0 (module docstring).
             k = zone[i]
-            zs = zsurf[k]
             rw = rho0
-            if zi[k, I_PHASE] == 0 and zs == zs:
-                x = 1.0 + rho0 * gabs * (zs - pos[i, dim - 1]) / b
-                rw = rho0 * max(1.0, max(x, 0.0) ** inv_gamma)
+            if zi[k, I_PHASE] == 0:
+                rw = hydrostatic_zone_density(rho0, gabs, b, inv_gamma, zsurf[k],
+                                              pos[i, dim - 1])
             rho[i] = rw
             hist_r[i] = rw
             continue
         if ptype[i] != BUFFER:
             continue
         k = zone[i]
-        vmode = zi[k, I_VMODE]
-        rmode = zi[k, I_RMODE]
         kz = zi[k, I_PHASE]
-        if vmode == V_EXTRAPOLATED or rmode == R_EXTRAPOLATED:
-            # Ghost node: the buffer particle mirrored across the zone plane into the fluid.
-            d = _dist(pos, i, zf, k)
-            gx = pos[i, 0] - 2.0 * d * zf[k, F_DIR]
-            gz = pos[i, dim - 1] - 2.0 * d * zf[k, F_DIR + dim - 1]
-            gy = pos[i, 1] - 2.0 * d * zf[k, F_DIR + 1] if dim == 3 else 0.0
+        sw = 0.0
+        sr = 0.0
+        sv0 = 0.0
+        sv1 = 0.0
+        sv2 = 0.0
+        if zi[k, I_VMODE] == V_EXTRAPOLATED or zi[k, I_RMODE] == R_EXTRAPOLATED:
+            gx, gy, gz = ghost_node(pos, i, zf, k)
             cx = min(max(int((gx - ox) * cell_inv), 0), ncx - 1)
             cz = min(max(int((gz - oz) * cell_inv), 0), ncz - 1)
             cy = min(max(int((gy - oy) * cell_inv), 0), ncy - 1) if dim == 3 else 0
-            sw = 0.0
-            sr = 0.0
-            sv0 = 0.0
-            sv1 = 0.0
-            sv2 = 0.0
             x0 = max(cx - nc, 0)
             x1 = min(cx + nc, ncx - 1)
             for zz in range(max(cz - nc, 0), min(cz + nc + 1, ncz)):
@@ -382,37 +360,10 @@ def zone_impose(n, pos, vel, rho, mass, ptype, zone, phase, cell_begin, grid, cs
                         sv1 += wv * vel[j, 1]
                         if dim == 3:
                             sv2 += wv * vel[j, 2]
-            # Too few fluid neighbours (Shepard sum below 0.1 of a full support): keep the
-            # previous values rather than divide by almost nothing.
-            if sw > 0.1:
-                if vmode == V_EXTRAPOLATED:
-                    # Only the normal component: buffer particles move along the direction
-                    # (zone_move), and walls integrate their density from the velocity the
-                    # buffer shows them, so a tangential part they never travel would
-                    # compress the wall under an outlet for good.
-                    vn = (sv0 * zf[k, F_DIR] + sv1 * zf[k, F_DIR + 1]
-                          + sv2 * zf[k, F_DIR + 2]) / sw
-                    for c in range(dim):
-                        vel[i, c] = vn * zf[k, F_DIR + c]
-                if rmode == R_EXTRAPOLATED:
-                    rho[i] = sr / sw
-        if vmode == V_FIXED:
-            for c in range(dim):
-                vel[i, c] = zf[k, F_VEL] * zf[k, F_DIR + c]
-        if two_phase and kz != 0 and rmode != R_EXTRAPOLATED:
-            rho[i] = pcst[P_RHO0 + kz]
-        elif rmode == R_FIXED:
-            rho[i] = rho0
-        elif rmode == R_HYDROSTATIC:
-            zs = zsurf[k]
-            if zs == zs:
-                x = 1.0 + rho0 * gabs * (zs - pos[i, dim - 1]) / b
-                rho[i] = rho0 * max(1.0, max(x, 0.0) ** inv_gamma)
-            else:
-                rho[i] = rho0
-        for c in range(dim):
-            hist_v[i, c] = vel[i, c]
-        hist_r[i] = rho[i]
+        rho_hydro = hydrostatic_zone_density(rho0, gabs, b, inv_gamma, zsurf[k],
+                                             pos[i, dim - 1])
+        impose_buffer(i, k, vel, rho, zf, zi, sw, sr, sv0, sv1, sv2, rho_hydro, rho0,
+                      pcst[P_RHO0 + kz], two_phase and kz != 0, hist_v, hist_r)
 
 
 @njit(cache=True)
@@ -453,25 +404,29 @@ def wall_correction(n, pos, rho, hist_r, mass, outflag, walls, cst, wendland):
             hist_r[w] = max(hist_r[w] * (1.0 - dr), rho0)
 
 
+@njit(cache=True)
+def zone_walls(n, pos, ptype, zone, zf, zi, reach):
+    """Mask of the boundary particles within ``reach`` of a zone's buffer region, outside
+    every zone's slab (those have their density imposed): the walls of
+    :func:`wall_correction` (``solver.zone_terms.near_zone``)."""
+    mask = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if ptype[i] != 0 or zone[i] != NO_ZONE:
+            continue
+        for k in range(zf.shape[0]):
+            if near_zone(pos, i, zf, zi, k, reach):
+                mask[i] = True
+                break
+    return mask
+
+
 @njit(parallel=True, cache=True)
 def zone_move(n, dt, pos, vel, rho, ptype, zone, zf, rho_keep):
     """Move buffer particles with their velocity projected on the zone direction,
     ``r += dt (v . n) n``, and restore their imposed density ``rho_keep`` (step 3), as well as
     that of the walls in a zone's slab."""
-    dim = pos.shape[1]
     for i in prange(n):
-        if ptype[i] == 0 and zone[i] != NO_ZONE:
-            rho[i] = rho_keep[i]  # a wall of the zone's slab keeps its imposed density
-            continue
-        if ptype[i] != BUFFER:
-            continue
-        k = zone[i]
-        vn = 0.0
-        for c in range(dim):
-            vn += vel[i, c] * zf[k, F_DIR + c]
-        for c in range(dim):
-            pos[i, c] += dt * vn * zf[k, F_DIR + c]
-        rho[i] = rho_keep[i]
+        move_buffer(i, dt, pos, vel, rho, ptype, zone, zf, rho_keep)
 
 
 def ensure_capacity(st, need: int, factor: float) -> bool:
@@ -526,20 +481,8 @@ class ZoneRunner:
     def _zone_walls(self, st, n: int) -> np.ndarray:
         """Indices of boundary particles within 2h of a zone's buffer region."""
         a = st.arrays
-        pos = a["pos"][:n]
-        near = np.zeros(n, dtype=bool)
-        h2 = 2.0 * st.cfg.h
-        for z in self.zones:
-            d = (pos - np.asarray(z.origin)) @ np.asarray(z.direction)
-            ok = (d < h2) & (d >= -z.width - h2)
-            for e in z.edges:
-                ev = np.asarray(e)
-                length = float(np.linalg.norm(ev))
-                t = (pos - np.asarray(z.origin)) @ (ev / length)
-                ok &= (t >= -h2) & (t <= length + h2)
-            near |= ok
-        # walls of a zone's slab have their density imposed (zone_impose)
-        return np.flatnonzero(near & (a["ptype"][:n] == 0) & (a["zone"][:n] == NO_ZONE))
+        return np.flatnonzero(zone_walls(n, a["pos"], a["ptype"], a["zone"], self.zf, self.zi,
+                                         2.0 * st.cfg.h))
 
     def before_sort(self, st) -> None:
         """Step 1: conversions, spawns and removals (before the cell sort)."""

@@ -477,6 +477,8 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             if st.zones is not None:
                 from solver import inflow
 
+                if stepper is not None and status != "failed":
+                    stepper.sync_host(st)  # a GPU run's buffer counts (no last snapshot)
                 summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
                                     "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
                                     "array_resizes": st.zones.resizes}

@@ -11,12 +11,12 @@ SOLVER = Path(__file__).resolve().parents[2] / "solver"
 #: The import order of solver/ drawn in solver/assemble.py's docstring: a module may import
 #: only modules of an earlier (smaller) layer, or of its own layer when listed in SAME_LAYER.
 LAYERS = {
-    "layout": 0, "threads": 0, "jitcache": 0.5, "terms": 0,
+    "layout": 0, "threads": 0, "jitcache": 0.5, "terms": 0, "zone_terms": 0,
     "features": 1, "exclusion": 1, "kernels": 2,
     "cpu_terms": 3, "cuda_terms": 3,
     "neighbours": 4, "integrators": 4, "interact": 4, "multiphase": 4, "inflow": 4,
     "motion": 4,
-    "cuda_kernels": 5,
+    "cuda_kernels": 5, "cuda_inflow": 5,
     "stepper": 5,
     "cuda_stepper": 6,
     "assemble": 7,
@@ -95,9 +95,9 @@ def test_no_import_cycle_at_module_level():
 
 
 def test_physics_source_has_no_backend():
-    """terms.py, kernels.py and exclusion.py are plain Python (compiled by each backend, never
-    by themselves)."""
-    for name in ("terms", "kernels", "exclusion"):
+    """terms.py, kernels.py, exclusion.py and zone_terms.py are plain Python (compiled by each
+    backend, never by themselves)."""
+    for name in ("terms", "kernels", "exclusion", "zone_terms"):
         imports = [n for n in ast.walk(ast.parse((SOLVER / f"{name}.py").read_text()))
                    if isinstance(n, ast.Import | ast.ImportFrom)]
         mods = {getattr(n, "module", None) or n.names[0].name for n in imports}
@@ -107,11 +107,13 @@ def test_physics_source_has_no_backend():
 @pytest.mark.parametrize("backend", ["cpu_terms", "cuda_terms"])
 def test_backends_compile_the_physics_source_itself(backend):
     """Each CPU term's (``njit``) and GPU term's (``cuda.jit(device=True)``) py_func is the
-    very function object of solver.terms / solver.kernels / solver.exclusion."""
-    from solver import exclusion, kernels, terms
+    very function object of solver.terms / solver.kernels / solver.exclusion /
+    solver.zone_terms."""
+    from solver import exclusion, kernels, terms, zone_terms
 
     compiled_terms = importlib.import_module(f"solver.{backend}")
-    sources = {n: f for mod in (terms, kernels, exclusion) for n, f in vars(mod).items()
+    sources = {n: f for mod in (terms, kernels, exclusion, zone_terms)
+               for n, f in vars(mod).items()
                if callable(f) and getattr(f, "__module__", "") == mod.__name__
                and not n.startswith("_") and n != "kernel_constants"}
     assert set(compiled_terms.COMPILED) == set(sources)
@@ -150,12 +152,14 @@ def test_cached_kernels_are_keyed_on_every_solver_file(path):
                         and "solver" in ast.dump(n))
     assert "jitcache" in ast.dump(first_solver)
     mod = importlib.import_module(f"solver.{path.stem}")
+    from numba.core import config
+
     from solver.jitcache import SOURCE_KEY
 
     jitted = [f for f in vars(mod).values() if hasattr(f, "enable_caching")
               and getattr(f, "__module__", "") == mod.__name__ and f._cache is not None
               and hasattr(f._cache, "_impl")]
-    if path.stem == "cuda_kernels" and mod.SIMULATED:
+    if path.stem in ("cuda_kernels", "cuda_inflow") and config.ENABLE_CUDASIM:
         return  # under Numba's CUDA simulator kernels are Python functions: nothing cached
     if path.stem == "interact":
         from solver.assemble import kernels_for

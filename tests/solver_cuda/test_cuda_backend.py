@@ -19,13 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cuda_cases import tank_case
 from numba import cuda
 
 from solver.assemble import make_stepper
 from solver.features import DensityDT, Features, Inflow, Kernel, StepAlgorithm, ViscoTreatment
-
-sys.path.insert(0, str(Path(__file__).parents[1] / "solver"))
-from lattice import config_2d, tank_2d, tank_3d  # noqa: E402
 
 pytestmark = pytest.mark.skipif(not cuda.is_available(),
                                 reason="no CUDA GPU and NUMBA_ENABLE_CUDASIM is 0")
@@ -39,7 +37,8 @@ V, S = StepAlgorithm.VERLET, StepAlgorithm.SYMPLECTIC
 A, L = ViscoTreatment.ARTIFICIAL, ViscoTreatment.LAMINAR
 D = DensityDT
 
-#: Every value of every feature the GPU accepts, each at least once, in 6 runs:
+#: Every value of every feature of the single-phase core, each at least once, in 6 runs with
+#: the compiled CPU pair kernels (test_cuda_every_combination.py checks every combination):
 #: (dim, kernel, tensile, integrator, viscosity, density diffusion, precision).
 COVER = [
     (2, W, False, V, A, D.FOURTAKAS, 64),
@@ -56,36 +55,10 @@ def features_of(dim, kernel, tensile, integrator, visco, ddt, precision):
                     viscosity=visco, density_diffusion=ddt, precision=precision)
 
 
-def small_case(f: Features, seed: int = 1):
-    """A dam-break-like column in a tank, with jittered positions, velocities and densities
-    so that every branch of the pair terms is taken (approaching and receding pairs,
-    pressures above and below zero)."""
-    from dataclasses import replace
-
-    rng = np.random.default_rng(seed)
-    if f.dim == 2:
-        arrs, c = tank_2d(0.05, 0.5, 0.3, column=0.25, layers=2)
-        domain = ((-0.15, 0.0, -0.15), (0.65, 0.0, 0.5))
-    else:
-        arrs, c = tank_3d(0.05, 0.2, 0.15, 0.15, layers=2)
-        domain = ((-0.1, -0.1, -0.1), (0.3, 0.25, 0.3))
-    pos, vel, rho, mass, ptype, mk, idp = (a.copy() for a in arrs)
-    fl = ptype == 1
-    axes = [0, 2] if f.dim == 2 else [0, 1, 2]
-    jit = np.zeros_like(pos)
-    jit[:, axes] = rng.uniform(-0.15, 0.15, (len(pos), len(axes))) * 0.05
-    pos[fl] += jit[fl]
-    vel[np.ix_(fl, axes)] = rng.uniform(-0.3, 0.3, (int(fl.sum()), len(axes)))
-    rho[fl] *= 1.0 + rng.uniform(-3e-3, 3e-3, int(fl.sum()))
-    cfg = replace(config_2d(c, f, domain=domain), dp=0.05)  # (3-D: h = sqrt(3) dp from c)
-    cfg = replace(cfg, visco=0.05 if f.viscosity == A else 1e-3, visco_bound_factor=0.5)
-    return cfg, (pos, vel, rho, mass, ptype, mk, idp)
-
-
 def run(f, device, steps, seed=1, prepare=None):
     from solver.state import make_state
 
-    cfg, arrs = small_case(f, seed)
+    cfg, arrs = tank_case(f, seed)
     st = make_state(cfg, *arrs)
     if prepare is not None:
         prepare(st)
@@ -129,23 +102,6 @@ def test_gpu_steps_match_cpu_per_particle(combo):
     assert_close(cpu, gpu, f.precision)
 
 
-#: The full product of the accepted features (192 combinations; -m slow: each compiles its own
-#: CPU pair kernel, minutes apiece on 2 cores, so CI runs the covering set above).
-EVERY = [(dim, k, t, i, v, d, p) for dim in (2, 3) for k, t in ((W, False), (C, False), (C, True))
-         for i in (V, S) for v in (A, L) for d in D for p in (64, 32)]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("combo", EVERY, ids=lambda c: "-".join(str(getattr(v, "name", v))
-                                                                for v in c))
-def test_every_accepted_combination_matches_cpu(combo):
-    f = features_of(*combo)
-    st_c, cpu, dt_c = run(f, "cpu", 2)
-    st_g, gpu, dt_g = run(f, "gpu", 2)
-    np.testing.assert_allclose(dt_g, dt_c, rtol=RTOL[f.precision])
-    assert_close(cpu, gpu, f.precision)
-
-
 def test_exclusions_match_cpu():
     """A particle thrown out of the domain and one whose density leaves RhopOut are excluded
     on the device, as on the CPU, and the active set shrinks the same way."""
@@ -170,11 +126,14 @@ def test_exclusions_match_cpu():
 def test_refused_features_name_themselves():
     from solver.cuda_stepper import GpuError, check_features
 
-    with pytest.raises(GpuError, match=r"inlet/outlet zones.*--cpu"):
-        check_features(Features(dim=2, inflow=Inflow(zones=1)))
-    with pytest.raises(GpuError, match=r"two-phase"):
+    with pytest.raises(GpuError, match=r"two-phase.*--cpu"):
         check_features(Features(dim=2, two_phase=1))
+    with pytest.raises(GpuError, match=r"two-phase"):  # two-phase zones too
+        check_features(Features(dim=2, two_phase=1, inflow=Inflow(zones=2)))
+    with pytest.raises(GpuError, match=r"prescribed boundary motion \(<motion>\).*--cpu"):
+        check_features(Features(dim=2, motion=True))
     check_features(features_of(*COVER[1]))  # the single-phase core is accepted
+    check_features(Features(dim=3, inflow=Inflow(zones=1)))  # and zones (test_cuda_zones.py)
 
 
 @pytest.fixture(scope="module")
