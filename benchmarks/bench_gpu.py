@@ -5,8 +5,9 @@ particle):
 
 * the 2-D validation dam break (template ``dambreak2d``, DualSPHysics' validation settings as
   in ``benchmarks/bench_dambreak2d.py``: Wendland, Verlet, alpha 0.02, Fourtakas DDT 0.1,
-  CFL 0.2) at dp 0.01 (21,001 particles) and scaled to about 250k, 1M and 4M particles;
-* the 3-D dam break (template ``dambreak3d``) at dp 0.005 (about 1.1M particles);
+  CFL 0.2) at dp 0.01 (21,001 particles) and scaled to 249,913, 1,027,450 and 4,096,940
+  particles (dp 0.00285, 0.0014, 0.0007);
+* the 3-D dam break (template ``dambreak3d``) at dp 0.0043 (1,100,843 particles);
 * the UQ chute (template ``ucchute``, inlet and outlet zones) at dp 0.005;
 
 then the 2-D dam-break surge front (``solver.diagnostics.front_series``) of a GPU run against
@@ -33,12 +34,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 #: (label, template, dp, steps, template settings) of the full benchmark
 ROWS = [
-    ("dam break 2-D  21k", "dambreak2d", 0.01, 500, []),
-    ("dam break 2-D 250k", "dambreak2d", 0.0029, 400, []),
-    ("dam break 2-D   1M", "dambreak2d", 0.00145, 200, []),
-    ("dam break 2-D   4M", "dambreak2d", 0.000725, 60, []),
-    ("dam break 3-D 1.1M", "dambreak3d", 0.005, 100, []),
-    ("UQ chute dp 0.005", "ucchute", 0.005, 100, []),
+    ("dam break 2-D  21k", "dambreak2d", 0.01, 500, []),  # 21,001 particles
+    ("dam break 2-D 250k", "dambreak2d", 0.00285, 400, []),  # 249,913
+    ("dam break 2-D   1M", "dambreak2d", 0.0014, 200, []),  # 1,027,450
+    ("dam break 2-D   4M", "dambreak2d", 0.0007, 60, []),  # 4,096,940
+    ("dam break 3-D 1.1M", "dambreak3d", 0.0043, 100, []),  # 1,100,843
+    ("UQ chute dp 0.005", "ucchute", 0.005, 500, []),  # 8,815 at the start (2-D, zones)
 ]
 #: the same rows at simulator size (a few hundred particles, a few steps)
 SIM_ROWS = [
