@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from bench_channel import prepare, series  # noqa: E402
@@ -20,6 +21,7 @@ DEPTH = 0.1
 LENGTH = 0.5
 
 
+@pytest.mark.slow  # 63 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_channel_reaches_the_imposed_discharge(tmp_path):
     from solver.run import run_case
 
