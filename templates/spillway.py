@@ -12,6 +12,9 @@ Layout, upstream to downstream (x grows downstream, the chute toe is at z = 0)::
   ``v = q / (zsurf - z_b)`` with hydrostatic density; 1.5 dc is the upstream head of a broad-crested
   weir at critical flow (dc = (q^2/g)^(1/3), Henderson 1966 section 2.3), so the reservoir starts
   full to the level it keeps in steady flow;
+* ``prefill = "cavities"``: still water fills each step cavity, the polygon between the step
+  profile and the pseudo-bottom (crest end to the last step edge), so the chute does not spend
+  the first n l h / (2 q) seconds filling them from the inflow;
 * downstream either an outlet zone (``downstream = "outlet"``: converts the fluid reaching it,
   extrapolated velocity and density, free zsurf; it starts empty) or a stilling basin
   (``"basin"``: an end wall of height ``basin_wall``);
