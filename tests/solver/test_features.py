@@ -70,6 +70,7 @@ def _flops(ir: str) -> int:
     return len(re.findall(r"= (?:fadd|fsub|fmul|fdiv)\b", ir))
 
 
+@pytest.mark.long  # 33 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_disabled_density_diffusion_is_not_compiled():
     ir_none = _fresh_ir(Features(dim=2))
     ir_molteni = _fresh_ir(Features(dim=2, density_diffusion=DensityDT.MOLTENI))

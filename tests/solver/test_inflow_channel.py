@@ -21,7 +21,7 @@ DEPTH = 0.1
 LENGTH = 0.5
 
 
-@pytest.mark.slow  # 63 s on a 2-core machine at load 2.5: run by .ci/run's second step
+@pytest.mark.long  # 63 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_channel_reaches_the_imposed_discharge(tmp_path):
     from solver.run import run_case
 

@@ -150,6 +150,7 @@ def hydrostatic_errors(out: Path, dp: float, depth: float, length: float = 1.0):
     return err_w, err_a
 
 
+@pytest.mark.long  # 36 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_two_layer_still_tank_is_hydrostatic_in_both_phases(tmp_path):
     out, dp, depth, length, summary = _settled_tank(tmp_path)
     assert summary["particles_out"] == 0

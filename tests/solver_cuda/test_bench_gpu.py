@@ -13,7 +13,7 @@ import pytest
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_gpu.py"
 
 
-@pytest.mark.slow  # 51 s on a 2-core machine at load 2.5: run by .ci/run's second step
+@pytest.mark.long  # 51 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_bench_gpu_simulator_rows_and_front_check(tmp_path):
     env = {**os.environ, "NUMBA_ENABLE_CUDASIM": "1"}
     out = subprocess.run([sys.executable, str(BENCH), "--simulator", "--workdir", str(tmp_path)],

@@ -4,7 +4,7 @@ Every case runs through :func:`harness.run_checked`, which asserts no NaN, no fl
 through a wall, fluid pressure within the water-hammer bound rho0 c0 U, no gain of mechanical
 energy, particle count and mass conserved up to excluded particles, and that the run reaches
 its end time (see ``harness.py`` for the bounds and their sources). Sized for CI on one thread;
-the cases over ~20 s are marked ``slow`` and run as the second step of ``.ci/run``; longer and
+the cases over ~20 s are marked ``long`` and run as the second step of ``.ci/run``; longer and
 finer versions: ``benchmarks/stability_long.py``.
 
 Velocity scales U: a dam break front runs at most at Ritter's 2 sqrt(g H0) (validation-data.md
@@ -30,8 +30,7 @@ from solver.features import DensityDT, Features  # noqa: E402
 G = 9.81
 FOURTAKAS = Features(dim=2, density_diffusion=DensityDT.FOURTAKAS)
 # The cases over ~20 s on one CI core (98-621 s measured on a loaded 2-core machine) are marked
-# slow: kept out of the default run, run by .ci/run's second step (`pytest -m slow
-# tests/stability tests/templates`).
+# long: kept out of the default run, run by .ci/run's second step (`pytest -m long tests`).
 
 
 def ritter(depth: float) -> float:
@@ -44,7 +43,7 @@ def ritter(depth: float) -> float:
 IMPACT = Box(dp=0.025, width=2.0, depth=1.0, column=0.5, wall_height=1.5)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_dambreak_impact_far_wall():
     st = IMPACT.build(FOURTAKAS)
     rep = run_checked(st, 1.2, IMPACT.width, u_scale=ritter(IMPACT.depth))
@@ -60,14 +59,14 @@ def test_coarse_dp():
     run_checked(st, 1.2, box.width, u_scale=ritter(box.depth))
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_very_low_viscosity():
     """Artificial viscosity alpha = 0.001, twenty times below DualSPHysics' 0.02."""
     st = IMPACT.build(FOURTAKAS, visco=0.001)
     run_checked(st, 1.2, IMPACT.width, u_scale=ritter(IMPACT.depth))
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_tall_column_short_tank():
     """Violent impact: a 0.4 x 1.6 m column in a 0.8 m tank slams the far wall at once, runs
     up and breaks back over itself."""
@@ -76,7 +75,7 @@ def test_tall_column_short_tank():
     run_checked(st, 1.2, box.width, u_scale=ritter(box.depth), wall_top=box.wall_height)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_still_tank_held_long():
     """Still water (hydrostatic start, Fourtakas diffusion) held for 8 s, about 30 sloshing
     periods of the 1 m tank: no drift of the centre of mass, residual velocity below the
@@ -113,7 +112,7 @@ def test_random_boxes(width, fill, depth, dp):
     run_checked(st, 0.4, box.width, u_scale=ritter(depth), check_every=10)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_stabilising_terms_off_is_caught():
     """The suite has teeth: the impact case with density diffusion (DensityDT 0) and artificial
     viscosity (alpha 0) both switched off is reported, by name, with the hint to switch
@@ -146,7 +145,7 @@ def test_solver_divergence_message_says_what_helps(tmp_path):
 Q_MAX = 0.2448
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_inlet_largest_q(tmp_path):
     """Channel fed at the grid's largest q = 0.2448 m^2/s over a 0.06 m depth: inlet velocity
     q/d = 4.1 m/s (Froude 5.3), dp 0.02, 0.5 s (about three transits of the 0.6 m channel).
@@ -183,7 +182,7 @@ def test_spillway_60deg_largest_q(tmp_path):
     assert rep.zone_totals[0] > 0
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_two_phase_channel_with_zones(tmp_path):
     """Two-phase inflow (issue 8): the channel template with air (dp 0.02, 0.4 m, depth
     0.1 m, q 0.05 m^2/s, lid at 0.2 m) fed by a water inlet and an air inlet, drained by a
@@ -210,7 +209,7 @@ def test_two_phase_channel_with_zones(tmp_path):
     assert rep.n_out == 0 and math.isfinite(rep.air_rho_min)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_two_phase_dambreak(tmp_path):
     """Two-phase dam break (template dambreak2d, two_phase=true: column 0.5 x 1 m of water in
     a 2 x 1.5 m tank full of air and open on top through the template's air outlet zone,
@@ -229,7 +228,7 @@ def test_two_phase_dambreak(tmp_path):
     assert rep.n_out == 0 and math.isfinite(rep.air_rho_min)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_two_phase_run_up_leaves_through_the_open_top(tmp_path):
     """A run-up that overtops the tank: column 1 x 1 m in a 1.5 x 1.2 m tank with air, open on
     top (the template's still reservoir of air), dp 0.05, to t = 0.6 s. The surge climbs the far

@@ -91,6 +91,7 @@ def test_demo_failed_stage_names_stage_and_log(tmp_path, monkeypatch):
     assert not (tmp_path / "d" / "report").exists()
 
 
+@pytest.mark.long  # 44 s on a 2-core machine at load 2.5: run by .ci/run's second step
 def test_demo_tiny_real_run(tmp_path):
     # the solver runs inlet/outlet zones (issue 4): a failing stage is a failure, not a skip
     lines = []

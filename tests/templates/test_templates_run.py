@@ -56,11 +56,11 @@ def test_every_template_is_covered():
 
 
 #: templates whose first run compiles for over ~20 s on one CI core (73-155 s measured on a
-#: loaded 2-core machine): slow, run by .ci/run's second step
+#: loaded 2-core machine): long, run by .ci/run's second step
 LONG_TEMPLATES = frozenset({"dambreak2d", "dambreak3d", "stilltank"})
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in LONG_TEMPLATES
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.long) if n in LONG_TEMPLATES
                                   else n for n in sorted(CASES)])
 def test_template_runs_a_few_steps(tmp_path, name):
     run = _build(tmp_path, name, CASES[name])
