@@ -31,7 +31,7 @@ from templates.study.runners import DEFAULT_COMMANDS, RunnerError, _stage, check
 TEMPLATE = "ucchute"
 CASE = "UQChute"
 #: default resolution and run length: over the window DEFAULT_WINDOW_START..DEFAULT_TMAX the
-#: flow is established (q2 0.94 q, storage 1.6 % of q); Y90 spans only 6.4-7 dp on steps 3-8
+#: flow is established (q2 0.91-0.94 q, storage 0.3-1.6 % of q); Y90 spans only 6.4 dp on steps 3-8
 #: here (8 dp needs dp ~ 0.0035-0.0043, 4.5-8x the cost: more than the 15 minutes a default
 #: run may take on 2 cores; docs/demo.md, measured)
 DEFAULT_DP = 0.007
