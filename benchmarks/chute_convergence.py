@@ -6,12 +6,16 @@ demo's defaults: step cavities prefilled, coefsound 10, averaging window from
 ``--csv`` (a row already there is skipped, so an interrupted study resumes where it stopped):
 
 * single phase at dp 0.03, 0.02, 0.014, 0.01, 0.007, 0.005 m;
+* single phase with the artificial viscosity's kinematic viscosity nu = alpha h c0 / 8 held at
+  its dp 0.01 value (alpha = 0.02 x 0.01 / dp) at dp 0.014 and 0.007 (``single_fixed_nu``):
+  whether the thinning with refinement is the numerical viscosity falling with h;
 * two-phase (``--set two_phase=true``: the air with its own sound speed, 343 m/s, ten times
-  the water's c0 here, so about ten times the steps) at dp 0.03 and 0.02, the finest that fit
-  a 2-core machine's day, beside the single-phase rows at the same dp.
+  the water's c0 here, so about ten times the steps) at dp 0.03, 0.02 and 0.014, the finest
+  that fit a 2-core machine's session, beside the single-phase rows at the same dp.
 
 Per row: Y90/dc and V90/Vc on steps 3-8 (each step's window mean, then their mean over the
-six steps), q1/q and q2/q (window means), the storage rate (dV12/dt)/q, eta (window mean),
+six steps), q1/q and q2/q (window means), the storage rate (dV12/dt)/q, eta (window mean)
+and its standard error (batch means),
 the smallest Y90/dp, the splash (the share of the clear-water depth int (1 - C) dy of the
 time-mean profile that lies above Y90, mean over steps 3-8), particles at start and end,
 steps, wall and CPU seconds (all stages), threads and the load.
@@ -44,17 +48,25 @@ Q22 = 0.058  # m^2/s (method.md section 2)
 STEPS = (3, 4, 5, 6, 7, 8)
 TMAX = 5.0
 WINDOW_START = 3.0
+VISCO = 0.02  # the templates' artificial viscosity alpha
+NU_DP = 0.01  # dp whose alpha h c0 the single_fixed_nu rows keep
 
-FIELDS = ["label", "dp", "two_phase", "tmax", "window", "particles", "particles_end", "steps",
+FIELDS = ["label", "dp", "two_phase", "visco", "tmax", "window", "particles", "particles_end",
+          "steps",
           "wall_s", "sphrun_wall_s", "sphrun_cpu_s", "cpu_s", "threads", "y90_dc", "v90_vc",
-          "q1_q", "q2_q", "storage_q", "eta", "min_y90_dp", "splash", "load_before", "load_after"]
+          "q1_q", "q2_q", "storage_q", "eta", "eta_sem", "min_y90_dp", "splash", "load_before",
+          "load_after", "date"]
 
 
 def rows() -> list[dict]:
     """The study's runs, cheapest first."""
     out = [dict(label="single", dp=dp, two_phase=False)
            for dp in (0.03, 0.02, 0.014, 0.01, 0.007, 0.005)]
-    out += [dict(label="two_phase", dp=dp, two_phase=True) for dp in (0.03, 0.02)]
+    out += [dict(label="two_phase", dp=dp, two_phase=True) for dp in (0.03, 0.02, 0.014)]
+    # the artificial viscosity acts as a kinematic viscosity nu = alpha h c0 / 8 (2-D), which
+    # falls with h at a fixed alpha: these rows hold nu at its dp 0.01 value instead
+    out += [dict(label="single_fixed_nu", dp=dp, two_phase=False,
+                 visco=round(VISCO * NU_DP / dp, 6)) for dp in (0.014, 0.007)]
     return sorted(out, key=lambda r: (-r["dp"], r["two_phase"]))
 
 
@@ -70,6 +82,8 @@ def run_one(r: dict, workdir: Path, threads: int) -> dict:
            f"{TMAX:g}", "--threads", str(threads), "--window-start", f"{WINDOW_START:g}"]
     if r["two_phase"]:
         cmd += ["--set", "two_phase=true"]
+    if r.get("visco") is not None:
+        cmd += ["--set", f"visco={r['visco']:g}"]
     t0 = time.perf_counter()
     c0 = os.times()
     subprocess.run(cmd, check=True, stdout=sys.stderr)
@@ -104,7 +118,8 @@ def row_from_demo(out: Path, r: dict, wall: float, cpu: float, threads: int,
     def mean(name: str) -> float:
         return float(summ.loc[name, "mean"]) if name in summ.index else math.nan
 
-    row = {"label": r["label"], "dp": r["dp"], "two_phase": r["two_phase"], "tmax": TMAX,
+    row = {"label": r["label"], "dp": r["dp"], "two_phase": r["two_phase"],
+           "visco": r.get("visco", VISCO), "tmax": TMAX,
            "window": f"{t_start:.3g}-{t_end:.3g}", "particles": run.get("particles"),
            "particles_end": run.get("particles_end"), "steps": run.get("steps"),
            "wall_s": round(wall, 1), "sphrun_wall_s": round(run.get("wall_s", math.nan), 1),
@@ -113,9 +128,12 @@ def row_from_demo(out: Path, r: dict, wall: float, cpu: float, threads: int,
            "y90_dc": float(steps["Y90/dc"].mean()), "v90_vc": float(steps["V90/Vc"].mean()),
            "q1_q": mean("q1") / Q22, "q2_q": mean("q2") / Q22,
            "storage_q": mean("dV12/dt") / Q22, "eta": mean("eta"),
+           "eta_sem": (float(summ.loc["eta", "sem"]) if "sem" in summ.columns
+                       and "eta" in summ.index else math.nan),
            "min_y90_dp": float(steps["Y90 [m]"].min()) / r["dp"],
            "splash": float(np.mean(splash)),
-           "load_before": round(load0, 2), "load_after": round(os.getloadavg()[0], 2)}
+           "load_before": round(load0, 2), "load_after": round(os.getloadavg()[0], 2),
+           "date": time.strftime("%Y-%m-%d")}
     return row
 
 
@@ -126,10 +144,12 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def study(csv_path: Path, only: set[float] | None, threads: int, two_phase: bool | None
-          ) -> None:
+def study(csv_path: Path, only: set[float] | None, threads: int, two_phase: bool | None,
+          label: str | None = None) -> None:
     done = {key(r) for r in read_rows(csv_path)}
     for r in rows():
+        if label and r["label"] != label:
+            continue
         if only and not any(abs(r["dp"] - d) < 1e-12 for d in only):
             continue
         if two_phase is not None and r["two_phase"] != two_phase:
@@ -174,19 +194,26 @@ def report(csv_path: Path, png: Path | None) -> None:
     rs = read_rows(csv_path)
     for r in rs:
         for k in FIELDS:
-            if k not in ("label", "window", "two_phase"):
+            if k not in ("label", "window", "two_phase", "date"):
+                if k == "visco" and r.get(k) in ("", None):
+                    r[k] = VISCO  # rows from before the column: the template's default
+                    continue
                 r[k] = float(r[k]) if r.get(k) not in ("", None) else math.nan
     rs.sort(key=lambda r: (r["label"], -r["dp"]))
     print("| run | dp (m) | particles start/end | steps | sphrun wall (s) | sphrun CPU (s) | "
-          "all stages CPU (s) | threads | Y90/dc | V90/Vc | q2/q | storage/q | eta (%) | "
+          "all stages CPU (s) | threads | Y90/dc | V90/Vc | q2/q | storage/q | eta (%, +- SE) | "
           "min Y90/dp | splash |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rs = [{**r, "eta_sem": r.get("eta_sem", math.nan)} for r in rs]
     for r in rs:
-        print(f"| {r['label']} | {r['dp']:g} | {r['particles']:,.0f} / "
+        name = r["label"] + (f" (alpha {r['visco']:g})" if r["label"] == "single_fixed_nu"
+                             else "")
+        print(f"| {name} | {r['dp']:g} | {r['particles']:,.0f} / "
               f"{r['particles_end']:,.0f} | {r['steps']:,.0f} | {r['sphrun_wall_s']:.0f} | "
               f"{r['sphrun_cpu_s']:.0f} | {r['cpu_s']:.0f} | {r['threads']:.0f} | "
               f"{r['y90_dc']:.3f} | {r['v90_vc']:.3f} | {r['q2_q']:.3f} | "
-              f"{r['storage_q']:+.3f} | {r['eta']:.1f} | "
+              f"{r['storage_q']:+.3f} | {r['eta']:.1f}"
+              + (f" +- {r['eta_sem']:.1f}" if math.isfinite(r["eta_sem"]) else "") + " | "
               f"{r['min_y90_dp']:.1f} | {r['splash']:.3f} |")
     single = [r for r in rs if r["label"] == "single"]
     if len(single) >= 3:
@@ -255,6 +282,8 @@ def main(argv=None) -> None:
                    help="comma-separated dp values to run (single phase, or two-phase with "
                         "--two-phase)")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--label", default=None, choices=("single", "two_phase", "single_fixed_nu"),
+                   help="run only the rows of this series")
     p.add_argument("--report", action="store_true", help="print the tables from the CSV only")
     p.add_argument("--png", type=Path, default=None)
     p.add_argument("--from-demo", type=Path, default=None, metavar="DIR",
@@ -278,7 +307,8 @@ def main(argv=None) -> None:
         return
     only = {float(x) for x in args.only.split(",")} if args.only else None
     t0 = time.perf_counter()
-    study(args.csv, only, args.threads, True if args.two_phase else (False if only else None))
+    study(args.csv, only, args.threads,
+          True if args.two_phase else (False if only and not args.label else None), args.label)
     print(f"study done in {time.perf_counter() - t0:.0f} s")
 
 

@@ -13,7 +13,8 @@ Definitions (method.md section 2-3; validation-data.md section 3):
 * section energies: E1 = H0 + H1 (H0 the crest height above section 2-2, H1 the head over the
   crest, surface level plus velocity head); E2 = h2 cos(alpha) + v2^2/(2g); dE = E1 - E2,
   eta = dE/E1 * 100 % (method.md section 3);
-* averages over a steady window with their standard deviation; the window is given or detected
+* averages over a steady window with their standard deviation and the standard error of the
+  mean by batch means (:func:`batch_mean_error`); the window is given or detected
   (:func:`steady_window`).
 """
 
@@ -184,6 +185,43 @@ def time_average(t: np.ndarray, x: np.ndarray, window: tuple[float, float]
         return math.nan, math.nan, 0
     std = float(np.std(x[sel], ddof=1)) if n > 1 else 0.0
     return float(np.mean(x[sel])), std, n
+
+
+#: batches of the window mean's standard error (:func:`batch_mean_error`)
+BATCHES = 8
+
+
+def batch_mean_error(t: np.ndarray, x: np.ndarray, window: tuple[float, float],
+                     batches: int = BATCHES) -> tuple[float, int]:
+    """Standard error of the time mean of x over a window, by non-overlapping batch means.
+
+    Successive snapshots of a turbulent flow are correlated, so the sample standard deviation
+    over sqrt(n) understates the uncertainty of their mean. The finite samples in the window,
+    in time order, are cut into ``b`` contiguous batches of equal size m = n // b (the first
+    n - b m samples left out); with batch means X_1 .. X_b,
+
+        SE = s_X / sqrt(b),   s_X^2 = sum_j (X_j - mean(X))^2 / (b - 1),
+
+    which is the standard error of the mean when batches are longer than the correlation time
+    (Flyvbjerg & Petersen 1989, *J. Chem. Phys.* 91, 461-466, "blocking"; Law & Kelton 2000,
+    *Simulation Modeling and Analysis*, 3rd ed., section 9.5.3). ``b`` is ``batches`` or fewer
+    so that each batch holds at least 2 samples; fewer than 2 batches give NaN.
+
+    Returns
+    -------
+    (SE, b) : the standard error (same unit as x) and the number of batches used.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    eps = 1e-9 * max(1.0, float(np.abs(t).max()) if len(t) else 1.0)
+    sel = (t >= window[0] - eps) & (t <= window[1] + eps) & np.isfinite(x)
+    xs = x[sel][np.argsort(t[sel], kind="stable")]
+    b = min(int(batches), len(xs) // 2)
+    if b < 2:
+        return math.nan, max(b, 0)
+    m = len(xs) // b
+    means = xs[len(xs) - b * m:].reshape(b, m).mean(axis=1)
+    return float(np.std(means, ddof=1) / math.sqrt(b)), b
 
 
 def steady_window(

@@ -23,6 +23,11 @@ at a few step counts N. The analysis, in the order of method.md section 3:
    kept optima; ``band_near_optimal``: the contiguous N range, around the N that is
    near-optimal for the most combinations, over which at least ``share`` of *all* combinations
    have eta(N) >= eta_max - ``tol`` (default 0.5 percentage points).
+6. **Does the grid resolve N?** Where the table has ``eta_sem`` (the standard error of each
+   run's window mean, by batch means, as ``stepsph sweep`` records it), each combination gets
+   its N effect in standard errors and whether its runs show an interior maximum beyond
+   :data:`Z_RESOLVED` standard errors (:func:`n_effect`), and a 95 % interval of its optimal N
+   from a parametric bootstrap of the knots (:func:`optimum_spread`).
 
 >>> from postproc.optimum import analyse_optimum  # doctest: +SKIP
 >>> res = analyse_optimum(pd.read_csv("results.csv"))  # doctest: +SKIP
@@ -47,6 +52,12 @@ from xmlcase.fileio import atomic_write_bytes, atomic_write_text, read_text
 
 REQUIRED = ("q", "alpha", "N", "eta")
 DENSE = 2001
+#: optional column: standard error of a run's eta [percentage points]
+SEM = "eta_sem"
+#: Monte Carlo draws of :func:`optimum_spread`
+DRAWS = 2000
+#: standard errors of a difference that make it resolved (about 95 % two-sided)
+Z_RESOLVED = 2.0
 
 
 class OptimumError(MeasureError):
@@ -75,6 +86,9 @@ class OptimumSummary:
     best_N_coverage: float
     eta_max_mean: float
     method: str
+    #: combinations whose runs show an interior maximum beyond Z_RESOLVED standard errors
+    #: (:func:`n_effect`); None when the table has no standard errors
+    n_resolved: int | None = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -86,6 +100,8 @@ class OptimumResult:
     summary: OptimumSummary
     knots: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]]
     interpolants: dict[tuple[float, float], Any]
+    #: standard errors of the knots' eta (NaN where the table has none)
+    sem: dict[tuple[float, float], np.ndarray] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------------------------
@@ -114,6 +130,9 @@ def read_table(path: str | os.PathLike) -> pd.DataFrame:
 def check_table(table: pd.DataFrame, source: str = "table") -> tuple[pd.DataFrame, list[str]]:
     """Validate and clean: the four columns, numeric values, >= 3 N values per combination.
 
+    An optional ``eta_sem`` column (standard error of each run's eta, as ``stepsph sweep``
+    writes it) is carried along; repeated points combine it as sqrt(mean(SE^2) / k).
+
     Rows with an empty ``eta`` (runs that failed) are dropped and noted; repeated (q, alpha, N)
     rows are averaged and noted. A non-numeric cell is an error naming its column and the line
     of the file (header = line 1).
@@ -121,7 +140,8 @@ def check_table(table: pd.DataFrame, source: str = "table") -> tuple[pd.DataFram
     Returns
     -------
     clean : DataFrame
-        Columns q, alpha, N, eta, n_samples; sorted.
+        Columns q, alpha, N, eta, n_samples, eta_sem (NaN where the table has no standard
+        errors); sorted.
     notes : list of str
     """
     missing = [c for c in REQUIRED if c not in table.columns]
@@ -147,12 +167,24 @@ def check_table(table: pd.DataFrame, source: str = "table") -> tuple[pd.DataFram
     if no_eta.any():
         notes.append(f"{int(no_eta.sum())} row(s) without eta (failed runs) left out")
         data = data[~no_eta]
-    if not np.all(np.isfinite(data.to_numpy())):
+    if not np.all(np.isfinite(data[list(REQUIRED)].to_numpy())):
         raise OptimumError(f"{source}: infinite values in q, alpha, N or eta")
     if len(data) == 0:
         raise OptimumError(f"{source}: no row with an eta value")
+    if SEM in table.columns:
+        # the standard error of each run's window mean (batch means, postproc.hydraulics);
+        # optional: a table without it (or with empty cells) is analysed without it
+        data[SEM] = pd.to_numeric(table.loc[data.index, SEM], errors="coerce").astype(
+            np.float64)
+        data["_var"] = data[SEM] ** 2
     grouped = data.groupby(["q", "alpha", "N"], as_index=False).agg(
-        eta=("eta", "mean"), n_samples=("eta", "size"))
+        eta=("eta", "mean"), n_samples=("eta", "size"),
+        **({"_var": ("_var", "mean")} if SEM in data else {}))
+    if "_var" in grouped:
+        # the mean of k runs has the variance mean(SE_i^2) / k
+        grouped[SEM] = np.sqrt(grouped.pop("_var") / grouped["n_samples"])
+    else:
+        grouped[SEM] = np.nan
     if (grouped["n_samples"] > 1).any():
         notes.append(f"{int((grouped['n_samples'] > 1).sum())} repeated (q, alpha, N) point(s) "
                      "averaged")
@@ -202,6 +234,71 @@ def curve_maximum(n: np.ndarray, eta: np.ndarray, method: str = "akima"
     span = hi - lo
     at_boundary = bool(min(n_opt - lo, hi - n_opt) <= 1e-9 * span)
     return n_opt, float(vals[k]), at_boundary, f
+
+
+def n_effect(n: np.ndarray, eta: np.ndarray, sem: np.ndarray) -> dict[str, Any]:
+    """How well one combination's runs resolve the effect of N against their uncertainty.
+
+    With the runs' eta_i and standard errors SE_i (of their window means):
+
+    * ``N_effect`` = max eta - min eta over N [percentage points];
+    * ``effect_over_se`` = N_effect / sqrt(SE_max^2 + SE_min^2), the range in standard errors
+      of the difference between the two runs (independent runs);
+    * ``optimum_resolved``: the best run is not at an end of the N range and beats each end
+      run by more than :data:`Z_RESOLVED` standard errors of their difference (about 95 %
+      two-sided for a normal error), i.e. the data show a maximum inside the range.
+
+    NaN / False where a standard error is missing.
+    """
+    n = np.asarray(n, dtype=np.float64)
+    eta = np.asarray(eta, dtype=np.float64)
+    sem = np.asarray(sem, dtype=np.float64)
+    if not np.all(np.isfinite(sem)):
+        return {"N_effect": float(eta.max() - eta.min()), "eta_sem": math.nan,
+                "effect_over_se": math.nan, "optimum_resolved": False}
+    order = np.argsort(n)
+    eta, sem = eta[order], sem[order]
+    hi, lo = int(np.argmax(eta)), int(np.argmin(eta))
+    diff_se = math.hypot(sem[hi], sem[lo])
+    z = (eta[hi] - eta[lo]) / diff_se if diff_se > 0 else math.inf
+    interior = 0 < hi < len(eta) - 1
+    resolved = bool(interior and all(
+        eta[hi] - eta[e] > Z_RESOLVED * math.hypot(sem[hi], sem[e]) for e in (0, len(eta) - 1)))
+    return {"N_effect": float(eta[hi] - eta[lo]), "eta_sem": float(np.sqrt(np.mean(sem ** 2))),
+            "effect_over_se": float(z), "optimum_resolved": resolved}
+
+
+def optimum_spread(n: np.ndarray, eta: np.ndarray, sem: np.ndarray, method: str = "akima",
+                   draws: int = DRAWS, seed: int = 0) -> tuple[float, float]:
+    """2.5 and 97.5 percentiles of the Akima optimum N when each knot's eta is redrawn.
+
+    Parametric bootstrap (Efron & Tibshirani 1993, *An Introduction to the Bootstrap*, chapter
+    6): eta_i* ~ Normal(eta_i, SE_i) independently, the optimum of the interpolant through the
+    eta_i* found on the dense grid of :func:`curve_maximum`, ``draws`` times with a fixed seed
+    (reproducible).
+    An interval spanning the N range says the data do not locate an optimum. (NaN, NaN)
+    without standard errors.
+    """
+    sem = np.asarray(sem, dtype=np.float64)
+    if not np.all(np.isfinite(sem)):
+        return math.nan, math.nan
+    from scipy.interpolate import Akima1DInterpolator
+
+    if method not in ("akima", "makima"):
+        raise OptimumError(f"interpolation method {method!r}: expected 'akima' or 'makima'")
+    rng = np.random.default_rng(seed)
+    n = np.asarray(n, dtype=np.float64)
+    eta = np.asarray(eta, dtype=np.float64)
+    order = np.argsort(n)
+    n, eta, sem = n[order], eta[order], sem[order]
+    ys = eta[:, None] + sem[:, None] * rng.standard_normal((len(eta), draws))
+    # all draws as one vector-valued interpolant, maximised on the dense grid (spacing
+    # (max N - min N) / 2000: far below any interval this can resolve)
+    xx = np.linspace(n[0], n[-1], DENSE)
+    vals = Akima1DInterpolator(n, ys, method=method)(xx)
+    opts = xx[np.argmax(vals, axis=0)]
+    lo, hi = np.percentile(opts, [2.5, 97.5])
+    return float(lo), float(hi)
 
 
 # --------------------------------------------------------------------------------------------
@@ -353,15 +450,20 @@ def analyse_optimum(
     if not tol >= 0.0:
         raise OptimumError(f"tol {tol!r}: expected a value >= 0")
     clean, notes = check_table(table, source)
-    rows, knots, interps, curves = [], {}, {}, []
+    rows, knots, interps, curves, sems = [], {}, {}, [], {}
     for (q, a), grp in clean.groupby(["q", "alpha"], sort=True):
         n, eta = grp["N"].to_numpy(), grp["eta"].to_numpy()
+        sem = grp[SEM].to_numpy()
         n_opt, eta_max, edge, f = curve_maximum(n, eta, method)
         k = int(np.argmax(eta))
-        rows.append({"q": q, "alpha": a, "N_opt": n_opt, "eta_max": eta_max,
-                     "at_boundary": edge, "N_best_run": float(n[k]), "eta_best_run": float(eta[k]),
-                     "n_points": len(n)})
+        row = {"q": q, "alpha": a, "N_opt": n_opt, "eta_max": eta_max,
+               "at_boundary": edge, "N_best_run": float(n[k]), "eta_best_run": float(eta[k]),
+               "n_points": len(n)}
+        row.update(n_effect(n, eta, sem))
+        row["N_opt_lo"], row["N_opt_hi"] = optimum_spread(n, eta, sem, method)
+        rows.append(row)
         knots[(q, a)] = (n, eta)
+        sems[(q, a)] = sem
         interps[(q, a)] = f
         curves.append((f, eta_max))
     combos = pd.DataFrame(rows)
@@ -372,6 +474,17 @@ def analyse_optimum(
     if combos["at_boundary"].any():
         notes.append(f"{int(combos['at_boundary'].sum())} combination(s) have their optimum at "
                      "the smallest or largest N studied (the true optimum may lie outside)")
+    with_se = combos["eta_sem"].notna()
+    n_resolved = int(combos["optimum_resolved"].sum()) if with_se.any() else None
+    if with_se.any():
+        c = combos[with_se]
+        notes.append(
+            f"N effect (max - min eta over N) {c['N_effect'].min():.2f}-"
+            f"{c['N_effect'].max():.2f} points against standard errors of the run means "
+            f"{c['eta_sem'].min():.2f}-{c['eta_sem'].max():.2f} ({c['effect_over_se'].min():.1f}-"
+            f"{c['effect_over_se'].max():.1f} standard errors of a difference); "
+            f"{n_resolved} of {len(c)} combination(s) show an interior maximum beyond "
+            f"{Z_RESOLVED:g} standard errors")
     band_nopt = near_optimal_band(curves, float(clean["N"].min()), float(clean["N"].max()),
                                   tol, share)
     summary = OptimumSummary(
@@ -393,9 +506,10 @@ def analyse_optimum(
         best_N_coverage=band_nopt[2],
         eta_max_mean=float(combos.loc[keep, "eta_max"].mean()),
         method=method,
+        n_resolved=n_resolved,
         notes=notes,
     )
-    return OptimumResult(combos, summary, knots, interps)
+    return OptimumResult(combos, summary, knots, interps, sems)
 
 
 # --------------------------------------------------------------------------------------------
@@ -472,7 +586,12 @@ def plot_eta_vs_n(result: OptimumResult, path: str | os.PathLike) -> list[Path]:
             xx = np.linspace(n.min(), n.max(), 200)
             ax.plot(xx, result.interpolants[(q, a)](xx), color=col, lw=1.2,
                     label=f"q={q:g}")
-            ax.plot(n, eta, "o", color=col, ms=3)
+            sem = result.sem.get((q, a)) if result.sem else None
+            if sem is not None and np.all(np.isfinite(sem)):
+                # 2 standard errors of each run's window mean
+                ax.errorbar(n, eta, yerr=2.0 * sem, fmt="o", color=col, ms=3, capsize=2, lw=0.8)
+            else:
+                ax.plot(n, eta, "o", color=col, ms=3)
             row = combos.loc[(q, a)]
             ax.plot(row["N_opt"], row["eta_max"], "x" if row["outlier"] else "*",
                     color="k" if row["outlier"] else col, ms=8)
@@ -483,7 +602,8 @@ def plot_eta_vs_n(result: OptimumResult, path: str | os.PathLike) -> list[Path]:
     for ax in list(axes.flat)[len(alphas):]:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=7)
-    fig.suptitle("Energy dissipation rate against step count (Akima; * optimum, x outlier)",
+    fig.suptitle("Energy dissipation rate against step count (Akima; * optimum, x outlier; "
+                 "bars 2 standard errors)",
                  fontsize=10)
     fig.tight_layout()
     data = _figure_bytes(fig)

@@ -75,6 +75,13 @@ def main_optimum(argv: Sequence[str] | None = None, prog: str = "stepsph optimum
               f"[{f(s.band_optima[0])}, {f(s.band_optima[1])}]; near-optimal "
               f"(eta within {s.tol:g}): [{f(s.band_near_optimal[0])}, "
               f"{f(s.band_near_optimal[1])}]")
+        if s.n_resolved is not None:
+            for _, r in res.combos.iterrows():
+                print(f"{prog}: q = {r['q']:g}, alpha = {r['alpha']:g}: N_opt {f(r['N_opt'])} "
+                      f"(95 % [{f(r['N_opt_lo'])}, {f(r['N_opt_hi'])}]), N effect "
+                      f"{r['N_effect']:.2f} points = {r['effect_over_se']:.1f} standard "
+                      "errors, interior maximum "
+                      + ("resolved" if r["optimum_resolved"] else "not resolved"))
         for note in s.notes:
             print(f"{prog}: note: {note}")
         for p in written:

@@ -25,7 +25,9 @@ mean velocity q2/h2. Section 1-1 is vertical; its surface level is zbed + clear-
   eta [%] and V12 [m^2], the water volume between sections 1-1 and 2-2 (particles, not
   interpolated) (lengths m, velocities m/s, discharges m^2/s);
 * ``PREFIX_SpillwaySummary.csv``: per quantity the mean, standard deviation and sample count
-  over the steady window (t_start, t_end), Y90/dc and V90/Vc in ``normalised``, plus
+  over the steady window (t_start, t_end), the standard error of the mean by batch means
+  (``sem``, over ``batches`` batches; :func:`postproc.hydraulics.batch_mean_error`), Y90/dc
+  and V90/Vc in ``normalised``, plus
   ``dV12/dt`` (the storage rate: least-squares slope of V12 over the window, over q in
   ``normalised``) and the q, dc and Vc used;
 * ``PREFIX_SpillwayProfiles.csv``: long table Part, Time, step, y [m], C [-], V [m/s].
@@ -47,6 +49,7 @@ import pandas as pd
 from postproc.errors import MeasureError
 from postproc.hydraulics import (
     G,
+    batch_mean_error,
     critical_depth,
     critical_velocity,
     dissipation_rate,
@@ -239,7 +242,8 @@ class SpillwayResult:
 
 
 def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> SpillwayResult:
-    """Tabulate, find or apply the steady window, average with standard deviations."""
+    """Tabulate, find or apply the steady window, average with standard deviations and the
+    standard errors of the means (batch means, :func:`postproc.hydraulics.batch_mean_error`)."""
     if not results:
         raise MeasureError("spillway: no snapshot analysed")
     rows = [{"Part": r.part, "Time [s]": r.time, **r.scalars} for r in results]
@@ -266,7 +270,9 @@ def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> Spi
     summary_rows = []
     for col in table.columns[2:]:
         mean, std, n = time_average(t, table[col].to_numpy(), window)
-        row = {"quantity": col, "mean": mean, "std": std, "n": n}
+        sem, batches = batch_mean_error(t, table[col].to_numpy(), window)
+        row = {"quantity": col, "mean": mean, "std": std, "n": n, "sem": sem,
+               "batches": batches}
         if col.startswith("Y90_"):
             row.update(normalised=mean / dc, norm_std=std / dc, norm_by="dc")
         elif col.startswith("V90_"):
@@ -276,7 +282,8 @@ def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> Spi
         # storage rate between the sections (least-squares slope of V12 over the window): the
         # flow is steady when it is small against q (q1 - q2 = dV12/dt)
         rate = float(np.polyfit(t[sel], table["V12"].to_numpy()[sel], 1)[0])
-        row = {"quantity": "dV12/dt", "mean": rate, "std": 0.0, "n": int(sel.sum())}
+        row = {"quantity": "dV12/dt", "mean": rate, "std": 0.0, "n": int(sel.sum()),
+               "sem": math.nan, "batches": 0}
         if q:
             row.update(normalised=rate / q, norm_std=0.0, norm_by="q")
         summary_rows.append(row)

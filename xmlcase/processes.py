@@ -9,6 +9,7 @@ with another start time is another process.
 
 from __future__ import annotations
 
+import math
 import os
 
 
@@ -72,3 +73,58 @@ def same_process_alive(pid: int, ticks: int | None, written_at: float | None = N
         # 2 s: btime is rounded to a second and ticks are coarse
         return started is None or started <= written_at + 2.0
     return True
+
+
+#: the kernel's system statistics (``procs_running``: runnable tasks now)
+PROC_STAT = "/proc/stat"
+
+
+def runnable_others(samples: int = 7, interval_s: float = 0.003) -> float | None:
+    """Number of other processes (threads) running or ready to run, now.
+
+    Linux counts the runnable tasks of the whole system in ``procs_running`` of ``/proc/stat``,
+    the caller included; this reads it ``samples`` times ``interval_s`` apart and returns the
+    median minus one (the caller): the median ignores a kernel thread or a short command that
+    happened to run at one sample, and counts a process that keeps a core busy. Unlike the
+    load average, which decays over a minute and so still counts a job that has just finished
+    (a solver run started right after another one would see its predecessor's load), it says
+    what competes for the cores at this moment.
+    None where ``/proc/stat`` is not available (use the load average then).
+    """
+    import time
+
+    counts = []
+    for k in range(max(1, samples)):
+        try:
+            with open(PROC_STAT, encoding="ascii", errors="replace") as fh:
+                for line in fh:
+                    if line.startswith("procs_running"):
+                        counts.append(int(line.split()[1]))
+                        break
+        except (OSError, ValueError, IndexError):
+            return None
+        if k + 1 < samples:
+            time.sleep(interval_s)
+    if not counts:
+        return None
+    counts.sort()
+    mid = len(counts) // 2
+    median = counts[mid] if len(counts) % 2 else 0.5 * (counts[mid - 1] + counts[mid])
+    return max(0.0, median - 1.0)
+
+
+def cores_busy(threads: int, cores: int | None = None) -> tuple[float, int] | None:
+    """(other runnable processes, cores) when ``threads`` more threads would oversubscribe.
+
+    Busy when the other runnable processes (:func:`runnable_others`) plus ``threads`` exceed
+    the cores by half a core or more; without ``/proc/stat`` the 1-minute load average stands
+    in for the others. None when the cores are free enough.
+    """
+    cores = cores or os.cpu_count() or 1
+    others = runnable_others()
+    if others is None:
+        try:
+            others = os.getloadavg()[0]
+        except (OSError, AttributeError):  # no measure at all: assume other programs run
+            return (math.inf, cores)
+    return (others, cores) if others + threads >= cores + 0.5 else None

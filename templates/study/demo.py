@@ -123,7 +123,7 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
         Particle spacing [m] and simulated time [s].
     threads : int, optional
         Numba threads of the stages (NUMBA_NUM_THREADS). Default: 2 (1 on a one-core
-        machine), or 1 when the load average shows the cores already busy, since competing
+        machine), or 1 when other runnable processes already hold the cores, since competing
         multi-threaded programs slow each other 5-20x (python-stack.md).
     sets : sequence of str
         More ``KEY=VALUE`` template parameters (``stepsph list``).
@@ -163,7 +163,8 @@ def run_demo(outdir: str | Path = "demo", *, dp: float = DEFAULT_DP, tmax: float
     say(f"stepsph demo: UQ chute, run Q22, dp = {params['dp']} m, {tmax_run:g} s simulated, "
         f"{threads} thread(s), in {outdir}")
     if busy is not None and (auto or threads > 1):
-        say(f"  note: load average {busy[0]:.1f} on {busy[1]} cores: other programs are running"
+        say(f"  note: {busy[0]:.1f} other runnable processes on {busy[1]} cores: other "
+            "programs are running"
             + (", so 1 thread (--threads N to choose)" if auto else
                f"; {threads} Numba threads can then be 5-20x slower than 1 (--threads 1)"))
     say("[1/5] render: stepsph render ucchute")
@@ -266,15 +267,15 @@ def _report(rep_dir: Path, spill: Path, prefix: Path, out_dir: Path, timings: di
 
 
 def _busy_cores() -> tuple[float, int] | None:
-    """(1-minute load average, cores) when other programs already keep the cores busy."""
-    import os
+    """(other runnable processes, cores) when two demo threads would oversubscribe the cores.
 
-    try:
-        load = os.getloadavg()[0]
-    except (OSError, AttributeError):  # not available on this platform
-        return None
+    :func:`xmlcase.processes.cores_busy`: what runs now (``/proc/stat``), not the load
+    average, which still counts a run that has just finished for a minute.
+    """
+    from xmlcase.processes import cores_busy
+
     cores = _cores()
-    return (load, cores) if load > cores - 0.5 else None
+    return cores_busy(min(2, cores), cores)
 
 
 def _cores() -> int:
@@ -382,6 +383,7 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
     def say(line: str) -> None:
         print(line, flush=True)
 
+    t0 = time.perf_counter()
     try:
         report = run_demo(args.outdir, dp=args.dp, tmax=args.tmax, threads=args.threads,
                           sets=args.sets, say=say, timeout_s=args.timeout,
@@ -396,7 +398,8 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
         print(f"stepsph demo: error: {exc.filename or ''}: {exc.strerror or exc}",
               file=sys.stderr)
         return 2
-    print(f"stepsph demo: report {report}")
+    wall = time.perf_counter() - t0
+    print(f"stepsph demo: report {report} (all stages {wall / 60:.1f} min, {wall:.0f} s)")
     return 0
 
 

@@ -230,7 +230,9 @@ def check_run_finished(out_dir: Path) -> None:
 
 
 def read_spillway_summary(path: Path) -> dict[str, Any]:
-    """Means and standard deviations of ``PREFIX_SpillwaySummary.csv`` (postproc.spillway)."""
+    """Means, standard deviations and standard errors (``KEY_sem``, batch means) of
+    ``PREFIX_SpillwaySummary.csv`` (postproc.spillway), and the storage rate over q
+    (``dV12_dt_over_q``) where the summary has it."""
     try:
         summ = pd.read_csv(path, sep=";")
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
@@ -241,6 +243,10 @@ def read_spillway_summary(path: Path) -> dict[str, Any]:
         if key in by.index:
             out[key] = float(by.loc[key, "mean"])
             out[f"{key}_std"] = float(by.loc[key, "std"])
+            if "sem" in by.columns:  # standard error of the window mean (batch means)
+                out[f"{key}_sem"] = float(by.loc[key, "sem"])
+    if "dV12/dt" in by.index and "normalised" in by.columns:
+        out["dV12_dt_over_q"] = float(by.loc["dV12/dt", "normalised"])
     for col in ("t_start [s]", "t_end [s]"):
         if col in summ and len(summ):
             out[col.split()[0]] = float(summ[col].iloc[0])
@@ -352,7 +358,21 @@ def pipeline_runner(params: dict[str, Any], run_dir: Path) -> dict[str, Any]:
                            *params.get("measure_args", [])], run_dir, timeout, timings, threads)
     result = read_spillway_summary(meas / "Sweep_SpillwaySummary.csv")
     result.update(timings)
+    result.update(solver_cost(out_dir))
     return result
+
+
+def solver_cost(out_dir: Path) -> dict[str, Any]:
+    """What the run cost, from the solver's ``run.json``: ``solver_steps``, ``solver_cpu_s``
+    (CPU seconds of the solver process), ``solver_particles`` (at the start); empty where the
+    file lacks them."""
+    try:
+        info = json.loads((Path(out_dir) / "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    keys = {"steps": "solver_steps", "cpu_s": "solver_cpu_s", "particles": "solver_particles"}
+    return {new: info[old] for old, new in keys.items()
+            if isinstance(info, dict) and isinstance(info.get(old), int | float)}
 
 
 pipeline_runner.check = pipeline_check  # type: ignore[attr-defined]

@@ -128,7 +128,7 @@ def test_demo_default_threads(tmp_path, monkeypatch, busy, threads, expect):
     with pytest.raises(DemoError, match="^render exited"):
         run_demo(tmp_path / "d", threads=threads, commands=cmds, say=lines.append)
     assert expect in lines[0]
-    assert any("load average 5.0" in line for line in lines) == (busy is not None)
+    assert any("5.0 other runnable processes" in line for line in lines) == (busy is not None)
 
 
 @pytest.mark.parametrize("tmax, window_start, expect", [
