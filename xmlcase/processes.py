@@ -5,6 +5,9 @@ exists means the writer died (killed, out of memory, a batch system's wall-time 
 lock can be taken over. Pids are reused, so where ``/proc`` is available the record also holds
 the process's start time (field 22 of ``/proc/PID/stat``, in clock ticks since boot): a live pid
 with another start time is another process.
+
+Also what competes for the cores now (:func:`runnable_others`, :func:`cores_busy`), which the
+solver's thread wait policy and ``stepsph demo``'s thread count follow.
 """
 
 from __future__ import annotations
