@@ -204,7 +204,6 @@ def report(csv_path: Path, png: Path | None) -> None:
           "all stages CPU (s) | threads | Y90/dc | V90/Vc | q2/q | storage/q | eta (%, +- SE) | "
           "min Y90/dp | splash |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    rs = [{**r, "eta_sem": r.get("eta_sem", math.nan)} for r in rs]
     for r in rs:
         name = r["label"] + (f" (alpha {r['visco']:g})" if r["label"] == "single_fixed_nu"
                              else "")

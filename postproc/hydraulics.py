@@ -176,15 +176,22 @@ def dissipation_rate(e1: float, e2: float) -> float:
 def time_average(t: np.ndarray, x: np.ndarray, window: tuple[float, float]
                  ) -> tuple[float, float, int]:
     """Mean, sample standard deviation (ddof = 1) and count of the finite x with t in window."""
+    xs = window_samples(t, x, window)
+    n = len(xs)
+    if n == 0:
+        return math.nan, math.nan, 0
+    std = float(np.std(xs, ddof=1)) if n > 1 else 0.0
+    return float(np.mean(xs)), std, n
+
+
+def window_samples(t: np.ndarray, x: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    """The finite x with t in the window (ends included to 1e-9 of the time scale), in time
+    order."""
     t = np.asarray(t, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
     eps = 1e-9 * max(1.0, float(np.abs(t).max()) if len(t) else 1.0)
     sel = (t >= window[0] - eps) & (t <= window[1] + eps) & np.isfinite(x)
-    n = int(sel.sum())
-    if n == 0:
-        return math.nan, math.nan, 0
-    std = float(np.std(x[sel], ddof=1)) if n > 1 else 0.0
-    return float(np.mean(x[sel])), std, n
+    return x[sel][np.argsort(t[sel], kind="stable")]
 
 
 #: batches of the window mean's standard error (:func:`batch_mean_error`)
@@ -211,11 +218,7 @@ def batch_mean_error(t: np.ndarray, x: np.ndarray, window: tuple[float, float],
     -------
     (SE, b) : the standard error (same unit as x) and the number of batches used.
     """
-    t = np.asarray(t, dtype=np.float64)
-    x = np.asarray(x, dtype=np.float64)
-    eps = 1e-9 * max(1.0, float(np.abs(t).max()) if len(t) else 1.0)
-    sel = (t >= window[0] - eps) & (t <= window[1] + eps) & np.isfinite(x)
-    xs = x[sel][np.argsort(t[sel], kind="stable")]
+    xs = window_samples(t, x, window)
     b = min(int(batches), len(xs) // 2)
     if b < 2:
         return math.nan, max(b, 0)

@@ -202,7 +202,8 @@ def check_table(table: pd.DataFrame, source: str = "table") -> tuple[pd.DataFram
 
 
 def interpolant(n: np.ndarray, eta: np.ndarray, method: str = "akima"):
-    """Akima interpolant of eta(N) (``method`` ``"akima"`` or ``"makima"``)."""
+    """Akima interpolant of eta(N) (``method`` ``"akima"`` or ``"makima"``); ``eta`` may have a
+    second axis (several curves through the same N at once)."""
     from scipy.interpolate import Akima1DInterpolator
 
     if method not in ("akima", "makima"):
@@ -282,10 +283,6 @@ def optimum_spread(n: np.ndarray, eta: np.ndarray, sem: np.ndarray, method: str 
     sem = np.asarray(sem, dtype=np.float64)
     if not np.all(np.isfinite(sem)):
         return math.nan, math.nan
-    from scipy.interpolate import Akima1DInterpolator
-
-    if method not in ("akima", "makima"):
-        raise OptimumError(f"interpolation method {method!r}: expected 'akima' or 'makima'")
     rng = np.random.default_rng(seed)
     n = np.asarray(n, dtype=np.float64)
     eta = np.asarray(eta, dtype=np.float64)
@@ -295,7 +292,7 @@ def optimum_spread(n: np.ndarray, eta: np.ndarray, sem: np.ndarray, method: str 
     # all draws as one vector-valued interpolant, maximised on the dense grid (spacing
     # (max N - min N) / 2000: far below any interval this can resolve)
     xx = np.linspace(n[0], n[-1], DENSE)
-    vals = Akima1DInterpolator(n, ys, method=method)(xx)
+    vals = interpolant(n, ys, method)(xx)
     opts = xx[np.argmax(vals, axis=0)]
     lo, hi = np.percentile(opts, [2.5, 97.5])
     return float(lo), float(hi)
