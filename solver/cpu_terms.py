@@ -26,6 +26,7 @@ wendland_f_inside = _inline(_k.wendland_f_inside)
 cubic_w = _inline(_k.cubic_w)
 cubic_f = _inline(_k.cubic_f)
 
+pair_reciprocals = _inline(_t.pair_reciprocals)
 pressure_term = _inline(_t.pressure_term)
 tensile_coefficient = _inline(_t.tensile_coefficient)
 tensile_term = _inline(_t.tensile_term)

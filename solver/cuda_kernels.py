@@ -42,6 +42,7 @@ from solver.cuda_terms import (
     flag_fluid,
     hydrostatic_density_difference,
     laminar_viscosity,
+    pair_reciprocals,
     pressure_term,
     tait_pressure,
     tensile_coefficient,
@@ -296,9 +297,10 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
             vyi = FT(vel[i, 1]) if DIM == 3 else zero
             rhoi = FT(rho[i])
             pi = FT(press[i])
+            irhoi = one / rhoi
             tens_i = zero
             if TENSILE:
-                tens_i = tensile_coefficient(pi, rhoi, t_pos, t_neg, zero)
+                tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
             cx = min(max(int((xi - cst[C_ORIGIN]) * cell_inv), 0), ncx - 1)
             cz = min(max(int((zi - cst[C_ORIGIN + 2]) * cell_inv), 0), ncz - 1)
             cy = min(max(int((yi - cst[C_ORIGIN + 1]) * cell_inv), 0), ncy - 1) if DIM == 3 else 0
@@ -337,34 +339,35 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                         dvz = vzi - FT(vel[j, DIM - 1])
                         dvy = vyi - FT(vel[j, 1]) if DIM == 3 else zero
                         dot = drx * dvx + dry * dvy + drz * dvz
-                        ir2 = one / (r2 + eta2)
+                        mj = FT(mass[j])
+                        rhoj = FT(rho[j])
+                        irhoj = one / rhoj
+                        ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
                         dot_ir2 = dot * ir2
                         if dot_ir2 > vdt:
                             vdt = dot_ir2
-                        mj = FT(mass[j])
-                        rhoj = FT(rho[j])
-                        ar += continuity_term(mj, dvx * frx + dvy * fry + dvz * frz, rhoi, rhoj)
+                        ar += continuity_term(mj, dvx * frx + dvy * fry + dvz * frz, rhoi, irhoj)
                         if not fluid_i:
                             continue  # a boundary particle: continuity and viscdt only
                         pj = FT(press[j])
-                        prs = pressure_term(pi, pj, rhoi, rhoj)
+                        prs = pressure_term(pi, pj, irhoi, irhoj)
                         if TENSILE:
                             if KERNEL == WENDLAND:
                                 wab = FT(wendland_w(q, ak))
                             else:
                                 wab = FT(cubic_w(q, ak))
-                            tens_j = tensile_coefficient(pj, rhoj, t_pos, t_neg, zero)
+                            tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
                             prs += tensile_term(wab, odw, tens_i, tens_j)
                         vis = vis_f if fluid_j else vis_b
                         if VISCO == ARTIFICIAL:
-                            prs += artificial_viscosity(dot, dot_ir2, rhoi, rhoj, vis, zero)
+                            prs += artificial_viscosity(dot, dot_ir2, irsum, vis, zero)
                         p_vpm = -prs * mj
                         ax += p_vpm * frx
                         ay += p_vpm * fry
                         az += p_vpm * frz
                         if VISCO == LAMINAR:
                             dot_rf = drx * frx + dry * fry + drz * frz
-                            lam = mj * laminar_viscosity(vis, dot_rf, ir2, rhoi, rhoj)
+                            lam = mj * laminar_viscosity(vis, dot_rf, ir2, irsum)
                             ax += lam * dvx
                             ay += lam * dvy
                             az += lam * dvz
@@ -372,11 +375,11 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                             if fluid_j:
                                 dot_rf_ir2 = (drx * frx + dry * fry + drz * frz) * ir2
                                 if DDT == MOLTENI:
-                                    d = ddt_molteni(mj, rhoi, rhoj, dot_rf_ir2, one)
+                                    d = ddt_molteni(mj, rhoi, irhoj, dot_rf_ir2, one)
                                 else:
                                     drh = hydrostatic_density_difference(gz * drz, rho0_f, g1, g2,
                                                                          g3, g4)
-                                    d = ddt_fourtakas(mj, rhoi, rhoj, drh, dot_rf_ir2)
+                                    d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh, dot_rf_ir2)
                                 ddt += d
                             elif DDT == MOLTENI or DDT == FOURTAKAS:
                                 n_bound += 1

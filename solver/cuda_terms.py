@@ -28,6 +28,7 @@ wendland_f_inside = _device(_k.wendland_f_inside)
 cubic_w = _device(_k.cubic_w)
 cubic_f = _device(_k.cubic_f)
 
+pair_reciprocals = _device(_t.pair_reciprocals)
 pressure_term = _device(_t.pressure_term)
 tensile_coefficient = _device(_t.tensile_coefficient)
 tensile_term = _device(_t.tensile_term)

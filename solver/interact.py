@@ -32,6 +32,12 @@ every candidate and masks the outside ones, which LLVM vectorises, measured 2x s
 ms): the candidate ranges are short (about 10 in 2-D) and half of them lie outside. In
 precision 32 the pair arithmetic is float32, with the pair distance formed in float64 from
 the float64 positions first (so it is as exact as DualSPHysics' cell-relative positions).
+A pair costs one division and one square root: ``1/rho`` comes per particle (a row of
+``pair_val``) and ``1/(r^2 + eta^2)``, ``1/(rho_i + rho_j)`` from one division
+(:func:`solver.terms.pair_reciprocals`), where the straight formulas divide five times;
+neighbour indices are unsigned, which drops Numba's negative-index wraparound code. Measured
+against the previous loop in one process, alternating, on a busy 2-core host (2026-12-21):
+10 % less time on the 21k-particle 2-D dam break, 15 % less on the 17,811-particle 3-D one.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ from solver.cpu_terms import (
     ddt_molteni,
     hydrostatic_density_difference,
     laminar_viscosity,
+    pair_reciprocals,
     pressure_term,
     tensile_coefficient,
     tensile_term,
@@ -84,10 +91,15 @@ from solver.layout import (
 )
 from solver.layout import C_AK as _C_AK
 
-#: LLVM fast-math flags of the pair loops: reassociation (vectorised sums), contraction (FMA),
-#: no signed zeros, reciprocal and approximate-function rewrites. Not ``nnan``/``ninf``: a
-#: diverging run must still produce the non-finite values the integrators detect.
-FASTMATH = frozenset({"reassoc", "contract", "nsz", "arcp", "afn"})
+#: LLVM fast-math flags of the pair loops: contraction (FMA), no signed zeros, reciprocal and
+#: approximate-function rewrites. Not ``nnan``/``ninf``: a diverging run must still produce
+#: the non-finite values the integrators detect. Not ``reassoc``: with it, measured on the
+#: 2-D dam break, the kernel loaded from Numba's disk cache and the one compiled in the
+#: process differ in the last bits of the density rates (1e-14 relative), so a run
+#: restarted in a new process would not continue bit for bit (tested in
+#: tests/solver/test_cache_reproducible.py); the pair loops are scalar, so reassociation
+#: bought no measurable speed.
+FASTMATH = frozenset({"contract", "nsz", "arcp", "afn"})
 
 #: (DIM, KERNEL, VISCO, DDT, TENSILE, F32, INFLOW, TWO_PHASE) of every pair kernel built in
 #: this process, in order (tests check that a case builds only the combination it uses)
@@ -131,10 +143,10 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         """Forces, density rates and viscdt of particles ``0..n-1`` (gather over neighbours).
 
         ``grid`` = (ncx, ncy, ncz); ``cell_begin[c]`` is the first sorted particle of cell c.
-        ``pair_pos`` (dim, >= n) float64 and ``pair_val`` (dim + 3, >= n) of the loop's float
+        ``pair_pos`` (dim, >= n) float64 and ``pair_val`` (dim + 4, >= n) of the loop's float
         type are work arrays: the neighbour data are copied there first, one contiguous row
-        per component (velocity, density, pressure, mass), so each neighbour range is read
-        from a few contiguous rows in the loop's float type.
+        per component (velocity, density, pressure, mass, 1/density), so each neighbour
+        range is read from a few contiguous rows in the loop's float type.
         """
         zero = FT(0.0)
         one = FT(1.0)
@@ -171,6 +183,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
             pair_val[DIM, k] = rho[k]
             pair_val[DIM + 1, k] = press[k]
             pair_val[DIM + 2, k] = mass[k]
+            pair_val[DIM + 3, k] = 1.0 / rho[k]
         px = pair_pos[0]
         pz = pair_pos[DIM - 1]
         py = pair_pos[1]
@@ -180,6 +193,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         qrho = pair_val[DIM]
         qp = pair_val[DIM + 1]
         qm = pair_val[DIM + 2]
+        qir = pair_val[DIM + 3]
         for i in prange(n):
             fluid_i = ptype[i] == FLUID
             ki = 0
@@ -209,9 +223,10 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
             vyi = FT(vel[i, 1]) if DIM == 3 else zero
             rhoi = FT(rho[i])
             pi = FT(press[i])
+            irhoi = one / rhoi
             tens_i = zero
             if TENSILE:
-                tens_i = tensile_coefficient(pi, rhoi, t_pos, t_neg, zero)
+                tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
             cx = min(max(int((xi - ox) * cell_inv), 0), ncx - 1)
             cz = min(max(int((zi - oz) * cell_inv), 0), ncz - 1)
             cy = min(max(int((yi - oy) * cell_inv), 0), ncy - 1) if DIM == 3 else 0
@@ -231,7 +246,8 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                     jend = cell_begin[row + x1 + 1]
                     if not fluid_i:
                         # Boundary particle: continuity and viscdt from fluid neighbours only.
-                        for j in range(jbeg, jend):
+                        for jj in range(jbeg, jend):
+                            j = np.uint64(jj)  # unsigned: no negative-index wraparound code
                             b_drx = FT(xi - px[j])
                             b_drz = FT(zi - pz[j])
                             b_dry = FT(yi - py[j]) if DIM == 3 else zero
@@ -251,9 +267,10 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                             b_dot = b_drx * b_dvx + b_dry * b_dvy + b_drz * b_dvz
                             b_dot_ir2 = b_dot / (b_r2 + eta2)
                             vdt = max(vdt, b_dot_ir2)
-                            ar += continuity_term(qm[j], b_dot * b_fac, rhoi, qrho[j])
+                            ar += continuity_term(qm[j], b_dot * b_fac, rhoi, qir[j])
                         continue
-                    for j in range(jbeg, jend):
+                    for jj in range(jbeg, jend):
+                        j = np.uint64(jj)  # as above
                         drx = FT(xi - px[j])
                         drz = FT(zi - pz[j])
                         dry = FT(yi - py[j]) if DIM == 3 else zero
@@ -286,31 +303,32 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                         dvz = vzi - qvz[j]
                         dvy = vyi - qvy[j] if DIM == 3 else zero
                         dot = drx * dvx + dry * dvy + drz * dvz
-                        ir2 = one / (r2 + eta2)
-                        dot_ir2 = dot * ir2
-                        vdt = max(vdt, dot_ir2)
                         mj = qm[j]
                         rhoj = qrho[j]
+                        irhoj = qir[j]
                         pj = qp[j]
-                        ar += continuity_term(mj, dvx * frx + dvy * fry + dvz * frz, rhoi, rhoj)
-                        prs = pressure_term(pi, pj, rhoi, rhoj)
+                        ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
+                        dot_ir2 = dot * ir2
+                        vdt = max(vdt, dot_ir2)
+                        ar += continuity_term(mj, dvx * frx + dvy * fry + dvz * frz, rhoi, irhoj)
+                        prs = pressure_term(pi, pj, irhoi, irhoj)
                         if TENSILE:
                             if KERNEL == WENDLAND:
                                 wab = FT(wendland_w(q, ak))
                             else:
                                 wab = FT(cubic_w(q, ak))
-                            tens_j = tensile_coefficient(pj, rhoj, t_pos, t_neg, zero)
+                            tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
                             prs += tensile_term(wab, odw, tens_i, tens_j)
                         vis = vis_f if fluid_j else vis_b
                         if VISCO == ARTIFICIAL:
-                            prs += artificial_viscosity(dot, dot_ir2, rhoi, rhoj, vis, zero)
+                            prs += artificial_viscosity(dot, dot_ir2, irsum, vis, zero)
                         p_vpm = -prs * mj
                         ax += p_vpm * frx
                         ay += p_vpm * fry
                         az += p_vpm * frz
                         if VISCO == LAMINAR:
                             dot_rf = drx * frx + dry * fry + drz * frz
-                            lam = mj * laminar_viscosity(vis, dot_rf, ir2, rhoi, rhoj)
+                            lam = mj * laminar_viscosity(vis, dot_rf, ir2, irsum)
                             ax += lam * dvx
                             ay += lam * dvy
                             az += lam * dvz
@@ -322,11 +340,11 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                                 same = same & (phase[j] == ki)
                             dot_rf_ir2 = (drx * frx + dry * fry + drz * frz) * ir2
                             if DDT == MOLTENI:
-                                d = ddt_molteni(mj, rhoi, rhoj, dot_rf_ir2, one)
+                                d = ddt_molteni(mj, rhoi, irhoj, dot_rf_ir2, one)
                             else:
                                 drh = hydrostatic_density_difference(gz * drz, rho0_f, g1, g2,
                                                                      g3, g4)
-                                d = ddt_fourtakas(mj, rhoi, rhoj, drh, dot_rf_ir2)
+                                d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh, dot_rf_ir2)
                             ddt += d if same else zero
                             if DDT == MOLTENI or DDT == FOURTAKAS:
                                 n_bound += bound_j

@@ -60,21 +60,22 @@ NO_MOTION = NoMotion()
 class PairWork:
     """Work arrays of the pair loop: neighbour data in contiguous rows (``solver.interact``).
 
-    ``pos`` is (dim, capacity) float64, ``val`` (dim + 3, capacity) of the run's float type
-    (velocity components, density, pressure, mass). They grow with the particle arrays.
+    ``pos`` is (dim, capacity) float64, ``val`` (dim + 4, capacity) of the run's float type
+    (velocity components, density, pressure, mass, 1/density: the pair loop multiplies by
+    the reciprocal instead of dividing per pair). They grow with the particle arrays.
     """
 
     def __init__(self, dim: int, dtype) -> None:
         self.dim = dim
         self.dtype = dtype
         self.pos = np.zeros((dim, 0))
-        self.val = np.zeros((dim + 3, 0), dtype=dtype)
+        self.val = np.zeros((dim + 4, 0), dtype=dtype)
 
     def rows(self, st: State) -> tuple[np.ndarray, np.ndarray]:
         """``(pos, val)`` with room for ``st.n_alloc`` particles."""
         if self.pos.shape[1] < st.n:
             self.pos = np.zeros((self.dim, st.n_alloc))
-            self.val = np.zeros((self.dim + 3, st.n_alloc), dtype=self.dtype)
+            self.val = np.zeros((self.dim + 4, st.n_alloc), dtype=self.dtype)
         return self.pos, self.val
 
 

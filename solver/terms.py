@@ -19,23 +19,38 @@ summarised in ``shared/reference/dualsphysics.md`` section 3.
 from __future__ import annotations
 
 
-def pressure_term(pi, pj, rhoi, rhoj):
+def pair_reciprocals(r2_eta2, rho_sum, one):
+    """``1/(r^2 + eta^2)`` and ``1/(rho_i + rho_j)`` of a pair from one division.
+
+    With ``d = 1/((r^2 + eta^2)(rho_i + rho_j))``: ``1/(r^2 + eta^2) = d (rho_i + rho_j)`` and
+    ``1/(rho_i + rho_j) = d (r^2 + eta^2)`` (exact up to rounding, a few ulps). A division
+    costs as much as ten multiplications in the pair loop, which needs both reciprocals (the
+    time step, density diffusion and laminar viscosity use the first, artificial viscosity
+    the second); the densities' own reciprocals come per particle (``solver.interact``).
+    ``one`` is 1 in the loop's float type.
+    """
+    d = one / (r2_eta2 * rho_sum)
+    return d * rho_sum, d * r2_eta2
+
+
+def pressure_term(pi, pj, inv_rhoi, inv_rhoj):
     """Symmetric pressure term ``(p_i + p_j) / (rho_i rho_j)`` of the momentum equation.
 
-    ``a_i = -sum_j m_j (p_i + p_j)/(rho_i rho_j) grad_i W_ij`` (Monaghan 1992, DualSPHysics).
+    ``a_i = -sum_j m_j (p_i + p_j)/(rho_i rho_j) grad_i W_ij`` (Monaghan 1992, DualSPHysics),
+    from the reciprocal densities ``inv_rho = 1/rho``.
     In two-phase runs the same sum is the volume form ``-(1/rho_i) sum_j (p_i + p_j) V_j
     grad_i W_ij`` of Colagrossi & Landrini (2003), bounded across the 1000:1 density jump.
     """
-    return (pi + pj) / (rhoi * rhoj)
+    return (pi + pj) * inv_rhoi * inv_rhoj
 
 
-def tensile_coefficient(p, rho, pos_coef, neg_coef, zero):
+def tensile_coefficient(p, inv_rho, pos_coef, neg_coef, zero):
     """Monaghan's (2000) tensile-correction coefficient of one particle.
 
     ``R_i = p_i / rho_i^2 * (0.01 if p_i > 0 else -0.2)`` as in DualSPHysics' cubic-kernel
-    branch (``pos_coef`` 0.01, ``neg_coef`` -0.2).
+    branch (``pos_coef`` 0.01, ``neg_coef`` -0.2), from ``inv_rho = 1/rho_i``.
     """
-    return p / (rho * rho) * (pos_coef if p > zero else neg_coef)
+    return p * inv_rho * inv_rho * (pos_coef if p > zero else neg_coef)
 
 
 def tensile_term(wab, odw, tens_i, tens_j):
@@ -48,41 +63,44 @@ def tensile_term(wab, odw, tens_i, tens_j):
     return fab * fab * (tens_i + tens_j)
 
 
-def artificial_viscosity(dot, dot_ir2, rhoi, rhoj, alpha2_c0h, zero):
+def artificial_viscosity(dot, dot_ir2, inv_rho_sum, alpha2_c0h, zero):
     """Monaghan (1992) artificial viscosity ``Pi_ij`` of an approaching pair, else 0.
 
     ``Pi_ij = -alpha c0 h (v_ij . r_ij) / ((r^2 + eta^2) rhobar_ij)`` when
     ``v_ij . r_ij < 0``, with ``rhobar_ij = (rho_i + rho_j)/2``; ``alpha2_c0h = 2 alpha c0 h``
-    (``alpha`` is ``Visco``, times ViscoBoundFactor for a boundary neighbour). Enters the
-    momentum equation as ``a_i -= m_j Pi_ij grad_i W_ij``.
+    (``alpha`` is ``Visco``, times ViscoBoundFactor for a boundary neighbour) and
+    ``inv_rho_sum = 1/(rho_i + rho_j)`` (:func:`pair_reciprocals`). Enters the momentum
+    equation as ``a_i -= m_j Pi_ij grad_i W_ij``.
     """
-    pi_ij = -alpha2_c0h * dot_ir2 / (rhoi + rhoj)
+    pi_ij = -alpha2_c0h * dot_ir2 * inv_rho_sum
     return pi_ij if dot < zero else zero
 
 
-def laminar_viscosity(nu4, dot_rf, ir2, rhoi, rhoj):
+def laminar_viscosity(nu4, dot_rf, ir2, inv_rho_sum):
     """Lo & Shao (2002) laminar viscosity coefficient of the pair.
 
     ``a_i += m_j 4 nu (r_ij . grad_i W) / ((r^2 + eta^2)(rho_i + rho_j)) v_ij``; returns the
-    factor multiplying ``m_j v_ij`` (``nu4 = 4 nu``, ``dot_rf = r_ij . grad_i W_ij``).
+    factor multiplying ``m_j v_ij`` (``nu4 = 4 nu``, ``dot_rf = r_ij . grad_i W_ij``,
+    ``ir2 = 1/(r^2 + eta^2)``, ``inv_rho_sum = 1/(rho_i + rho_j)``).
     """
-    return nu4 * dot_rf * ir2 / (rhoi + rhoj)
+    return nu4 * dot_rf * ir2 * inv_rho_sum
 
 
-def continuity_term(mj, dv_grad, rhoi, rhoj):
+def continuity_term(mj, dv_grad, rhoi, inv_rhoj):
     """Continuity ``Drho_i = sum_j m_j (v_ij . grad_i W_ij) rho_i / rho_j`` of one pair.
 
-    DualSPHysics' form; for a two-phase run it is the volume form ``rho_i V_j v_ij . grad W``.
+    DualSPHysics' form (``inv_rhoj = 1/rho_j``); for a two-phase run it is the volume form
+    ``rho_i V_j v_ij . grad W``.
     """
-    return mj * dv_grad * (rhoi / rhoj)
+    return mj * dv_grad * (rhoi * inv_rhoj)
 
 
-def ddt_molteni(mj, rhoi, rhoj, dot_rf_ir2, one):
+def ddt_molteni(mj, rhoi, inv_rhoj, dot_rf_ir2, one):
     """Molteni & Colagrossi (2009) density diffusion of one pair, without ``delta 2h c0``.
 
     ``D_i = delta 2h c0 sum_j m_j (rho_i/rho_j - 1) (r_ij . grad_i W)/(r^2 + eta^2)``.
     """
-    return mj * (rhoi / rhoj - one) * dot_rf_ir2
+    return mj * (rhoi * inv_rhoj - one) * dot_rf_ir2
 
 
 def hydrostatic_density_difference(x, rho0, g1, g2, g3, g4):
@@ -98,14 +116,14 @@ def hydrostatic_density_difference(x, rho0, g1, g2, g3, g4):
     return rho0 * x * (g1 + x * (g2 + x * (g3 + x * g4)))
 
 
-def ddt_fourtakas(mj, rhoi, rhoj, drho_h, dot_rf_ir2):
+def ddt_fourtakas(mj, rhoi, rhoj, inv_rhoj, drho_h, dot_rf_ir2):
     """Fourtakas et al. (2019) density diffusion of one pair, without ``delta 2h c0``.
 
     ``D_i = -delta 2h c0 sum_j (m_j/rho_j) ((rho_j - rho_i) - rho_ij^H)
     (r_ij . grad_i W)/(r^2 + eta^2)``, ``rho_ij^H`` from
-    :func:`hydrostatic_density_difference`.
+    :func:`hydrostatic_density_difference`, ``inv_rhoj = 1/rho_j``.
     """
-    return -(mj / rhoj) * ((rhoj - rhoi) - drho_h) * dot_rf_ir2
+    return -(mj * inv_rhoj) * ((rhoj - rhoi) - drho_h) * dot_rf_ir2
 
 
 def binomial_coefficients(inv_gamma):
