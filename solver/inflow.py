@@ -614,6 +614,56 @@ def csv_values(st) -> list[int]:
     return vals
 
 
+class ZoneReport:
+    """What the run loop (``solver.run``) writes about the zones: Run.csv columns, Part lines,
+    snapshot arrays and metadata, the run summary and the zones' log messages.
+
+    ``solver.run.NoZoneReport`` is its null counterpart for a case without zones, so the run
+    loop asks one object and never checks whether zones exist.
+    """
+
+    def csv_header(self, st) -> list[str]:
+        """Run.csv columns added by the zones."""
+        return csv_header(len(st.zones.counts))
+
+    def csv_values(self, st) -> list[int]:
+        """Run.csv values of :meth:`csv_header`."""
+        return csv_values(st)
+
+    def part_suffix(self, st) -> str:
+        """Part line suffix: fluid count and per-zone in/out/buffer counts."""
+        vals = csv_values(st)
+        zones = "  ".join(f"z{k}:+{vals[1 + 3 * k]}/-{vals[2 + 3 * k]}/{vals[3 + 3 * k]}"
+                          for k in range((len(vals) - 1) // 3))
+        return f"  fluid={vals[0]}  {zones}"
+
+    def restart_arrays(self, st) -> dict[str, np.ndarray]:
+        """Zone arrays a snapshot needs for an exact restart."""
+        return restart_arrays(st)
+
+    def snapshot_meta(self, st) -> dict:
+        """Snapshot metadata: the zones' balance."""
+        return {"inout": balance(st)}
+
+    def fluid_change(self, st) -> int:
+        """Fluid particles the zones brought in minus those they took out."""
+        counts = st.zones.counts
+        return int(counts[:, ENTERED].sum() - counts[:, LEFT].sum())
+
+    def drain_log(self, st) -> list[str]:
+        """The zones' log messages since the last call (then forgotten)."""
+        msgs = list(st.zones.log)
+        st.zones.log.clear()
+        return msgs
+
+    def run_summary(self, st, sync_host) -> dict:
+        """``run.json``'s ``inout`` entry; ``sync_host()`` first brings a GPU run's counts back."""
+        sync_host()
+        return {"inout": {"zones": balance(st), "next_id": st.zones.next_id,
+                          "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
+                          "array_resizes": st.zones.resizes}}
+
+
 def copy_counters(zc: ZoneCounters | None) -> ZoneCounters | None:
     """An independent copy (for the stepper's compile run on a scratch state)."""
     return copy.deepcopy(zc)

@@ -56,9 +56,63 @@ def _versions() -> dict[str, str]:
     return {"stepsph": stepsph_version, "numpy": np.__version__, "numba": numba.__version__}
 
 
+class NoZoneReport:
+    """What the run loop writes about inlet/outlet zones in a case without them: nothing.
+
+    The null counterpart of ``solver.inflow.ZoneReport``; :func:`zone_report` picks one, so
+    the run loop never asks whether a case has zones (and a case without them never imports
+    ``solver.inflow``).
+    """
+
+    def csv_header(self, st: State) -> list[str]:
+        """No Run.csv columns."""
+        return []
+
+    def csv_values(self, st: State) -> list[int]:
+        """No Run.csv values."""
+        return []
+
+    def part_suffix(self, st: State) -> str:
+        """Nothing after a Part line."""
+        return ""
+
+    def restart_arrays(self, st: State) -> dict[str, np.ndarray]:
+        """No zone arrays to restart from."""
+        return {}
+
+    def snapshot_meta(self, st: State) -> dict:
+        """No zone balance."""
+        return {}
+
+    def fluid_change(self, st: State) -> int:
+        """No fluid comes in or leaves through zones."""
+        return 0
+
+    def drain_log(self, st: State) -> list[str]:
+        """No zone messages."""
+        return []
+
+    def run_summary(self, st: State, sync_host: Any) -> dict:
+        """No ``inout`` entry in run.json."""
+        return {}
+
+
+NO_ZONE_REPORT = NoZoneReport()
+
+
+def zone_report(st: State) -> Any:
+    """``solver.inflow.ZoneReport`` for a state with zones, else :data:`NO_ZONE_REPORT`."""
+    if st.zones is None:
+        return NO_ZONE_REPORT
+    from solver.inflow import ZoneReport
+
+    return ZoneReport()
+
+
 def snapshot_of(st: State, part: int) -> snap_io.Snapshot:
     """The current state as a snapshot (active particles in their current order)."""
     cfg = st.cfg
+    zones = zone_report(st)
     f = cfg.features
     n = st.n
     a = st.arrays
@@ -76,22 +130,22 @@ def snapshot_of(st: State, part: int) -> snap_io.Snapshot:
 
         press = pressure(rho, phase, cfg)
     else:
-        press = tait_pressure(rho.astype(np.float64), cfg.b, 1.0 / cfg.rhop0, cfg.gamma)
+        press = tait_pressure(rho.astype(np.float64, copy=False), cfg.b, 1.0 / cfg.rhop0,
+                              cfg.gamma)
+    # Views, not copies: the snapshot is written before the state steps again (write_part),
+    # and at 1 M particles copies would add 56 bytes per particle to the run's peak memory.
     restart = {
-        "vel": a["vel"][:n].copy(),
-        "rho": rho.copy(),
-        "mass": a["mass"][:n].copy(),
+        "vel": a["vel"][:n],
+        "rho": rho,
+        "mass": a["mass"][:n],
         "counters": np.array([st.step, st.verlet_counter, st.n_out, st.dt_clamped],
                              dtype=np.int64),
         "dt_pre": np.array(st.dt_pre, dtype=np.float64),
     }
     for key in ("vel_m1", "rho_m1"):
         if key in a:
-            restart[key] = a[key][:n].copy()
-    if st.zones is not None:
-        from solver import inflow
-
-        restart.update(inflow.restart_arrays(st))
+            restart[key] = a[key][:n]
+    restart.update(zones.restart_arrays(st))
     meta = {
         "case": cfg.name,
         "dim": f.dim,
@@ -110,8 +164,7 @@ def snapshot_of(st: State, part: int) -> snap_io.Snapshot:
         "versions": _versions(),
         "particles_out": st.n_out,
     }
-    if st.zones is not None:
-        meta["inout"] = inflow.balance(st)
+    meta.update(zones.snapshot_meta(st))
     return snap_io.Snapshot(time=st.time, step=st.step, pos=pos, vel=vel, rho=rho, press=press,
                             mass=a["mass"][:n], ptype=a["ptype"][:n], mk=a["mk"][:n],
                             idp=a["idp"][:n], meta=meta, restart=restart, phase=phase)
@@ -188,27 +241,6 @@ def _divergence_message(st: State, bad: int) -> str:
     return (f"simulation diverged at step {st.step}, t = {st.time:.9g} s: {kind} particle "
             f"id {int(a['idp'][bad])} at ({p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g}): {check}"
             f"{clamped}; usually helps: {hint}")
-
-
-def _zone_columns(st: State) -> list[int]:
-    """Run.csv values of the inlet/outlet zones (none without zones)."""
-    if st.zones is None:
-        return []
-    from solver import inflow
-
-    return inflow.csv_values(st)
-
-
-def _zone_summary(st: State) -> str:
-    """Part line suffix: fluid count and per-zone in/out/buffer counts."""
-    if st.zones is None:
-        return ""
-    from solver import inflow
-
-    vals = inflow.csv_values(st)
-    zones = "  ".join(f"z{k}:+{vals[1 + 3 * k]}/-{vals[2 + 3 * k]}/{vals[3 + 3 * k]}"
-                      for k in range((len(vals) - 1) // 3))
-    return f"  fluid={vals[0]}  {zones}"
 
 
 def _fmt_s(s: float) -> str:
@@ -319,10 +351,8 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     n_start = st.n
     # Boundaries are never excluded, so the fluid at t = 0 is what is left plus what went out.
     n_fluid = int((st.ptype[:st.n] == 1).sum()) + st.n_out
-    if st.zones is not None:
-        from solver import inflow
-
-        log.extra_header = inflow.csv_header(len(st.zones.counts))
+    zones = zone_report(st)
+    log.extra_header = zones.csv_header(st)
     step_start = st.step
     t_start = st.time
     status = "running"
@@ -363,7 +393,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             if write_first:
                 write_part(part)
                 log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
-                                + _zone_columns(st))
+                                + zones.csv_values(st))
                 log.flush()
             next_out = next_output_time(st.time, cfg.time_out)
             wall0 = time.perf_counter()
@@ -391,12 +421,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                     _record_out(st, log)
                     # The fluid a run should hold: the initial fluid plus what the zones'
                     # balance brought in and took out (solver.inflow.balance), without exclusions.
-                    n_expect = n_fluid
-                    if st.zones is not None:
-                        from solver.inflow import ENTERED, LEFT
-
-                        n_expect += int(st.zones.counts[:, ENTERED].sum()
-                                        - st.zones.counts[:, LEFT].sum())
+                    n_expect = n_fluid + zones.fluid_change(st)
                     if (cfg.min_fluid_stop > 0
                             and n_expect - st.n_out < cfg.min_fluid_stop * n_expect):
                         message = (f"fluid particles fell below MinFluidStop "
@@ -480,14 +505,11 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                                                         / max(st.n_alloc, 1))
             if stop.signum is not None:
                 summary["signal"] = signal.Signals(stop.signum).name
-            if st.zones is not None:
-                from solver import inflow
-
+            def sync_host() -> None:
                 if stepper is not None and status != "failed":
                     stepper.sync_host(st)  # a GPU run's buffer counts (no last snapshot)
-                summary["inout"] = {"zones": inflow.balance(st), "next_id": st.zones.next_id,
-                                    "fluid": int(np.count_nonzero(st.ptype[:st.n] == 1)),
-                                    "array_resizes": st.zones.resizes}
+
+            summary.update(zones.run_summary(st, sync_host))
             summary["peak_rss_bytes_per_particle"] = summary["peak_rss_bytes"] / max(n_start, 1)
             state_bytes = sum(a.nbytes for a in st.arrays.values())
             state_bytes += sum(a.nbytes for a in st.work.values())
@@ -509,15 +531,14 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
 
 def _log_part(st: State, log: RunLog, part: int, last_dt: float, wall: float) -> None:
     """The Run.csv row and Run.out line of snapshot ``part`` (appended to disk at once)."""
+    zones = zone_report(st)
     log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out, round(wall, 3)]
-                    + _zone_columns(st))
-    if st.zones is not None:
-        for msg in st.zones.log:
-            log.log(msg)
-        st.zones.log.clear()
+                    + zones.csv_values(st))
+    for msg in zones.drain_log(st):
+        log.log(msg)
     log.lines.append(f"Part_{part:04d}  t={st.time:.6f}  steps={st.step}  "
                      f"dt={last_dt:.3e}  np={st.n}  out={st.n_out}  "
-                     f"wall={wall:.1f}s" + _zone_summary(st))
+                     f"wall={wall:.1f}s" + zones.part_suffix(st))
     log.flush()
 
 
@@ -636,5 +657,7 @@ def run_case(outdir: str | Path, overrides: dict[str, Any] | None = None,
         log.log(f"sphrun: restart of case {cfg.name} from {path.name} (t = {st.time:.6f} s, "
                 f"TimeOut {cfg.time_out:g} s: next output at "
                 f"t = {next_output_time(st.time, cfg.time_out):.6g} s)")
+        del snap
+    del pset  # the state holds its own copies: free the files' arrays before the run
     return simulate(st, outdir, part, log, progress=progress, write_first=write_first,
                     max_steps=max_steps, device=device)

@@ -182,3 +182,20 @@ def test_source_key_changes_with_any_solver_file(tmp_path, monkeypatch):
     layout = tmp_path / "layout.py"
     layout.write_text(layout.read_text().replace("C_GRAV = 17", "C_GRAV = 18"))
     assert jitcache._source_key() != before
+
+
+def test_run_loop_and_step_never_ask_whether_zones_exist():
+    """A case without zones runs through null objects (solver.stepper.NoZones,
+    solver.run.NoZoneReport): ``zones is None`` is decided once, in solver.assemble and
+    solver.run.zone_report, not spread through the run loop and the step."""
+    for name, allowed in (("run", {"zone_report"}), ("stepper", set())):
+        tree = ast.parse((SOLVER / f"{name}.py").read_text())
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef) or fn.name in allowed:
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Compare) and "zones" in ast.dump(node.left) and any(
+                        isinstance(c, ast.Constant) and c.value is None
+                        for c in node.comparators):
+                    raise AssertionError(f"solver.{name}.{fn.name} line {node.lineno} tests "
+                                         "whether zones exist")
