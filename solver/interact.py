@@ -148,6 +148,9 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         per component (velocity, density, pressure, mass, 1/density), so each neighbour
         range is read from a few contiguous rows in the loop's float type.
         """
+        # The loops do not check bounds: work arrays too small would be written past their end.
+        if pair_val.shape[0] < DIM + 4 or pair_val.shape[1] < n or pair_pos.shape[1] < n:
+            raise ValueError("pair work arrays too small (solver.stepper.PairWork)")
         zero = FT(0.0)
         one = FT(1.0)
         half = FT(0.5)

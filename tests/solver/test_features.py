@@ -57,7 +57,7 @@ def _fresh_ir(features):
             np.ones(n), np.ones(n, np.uint8), np.zeros(n, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
             np.zeros(n), np.zeros(n), np.zeros((features.dim, n)),
-            np.zeros((features.dim + 3, n)))
+            np.zeros((features.dim + 4, n)))  # PairWork rows
     try:
         fresh(*args)
     finally:
@@ -116,3 +116,16 @@ def test_kernels_load_from_disk_cache_in_a_new_process():
         out = json.loads(res.stdout.strip().splitlines()[-1])
     hits, misses = out
     assert hits and hits > 0 and not misses
+
+
+def test_pair_loop_refuses_too_small_work_arrays():
+    """The pair loop reads and writes without bounds checks: work arrays with a row too few
+    (an earlier PairWork layout) are refused instead of written past their end."""
+    k = kernels_for(Features(dim=2)).interact
+    n = 2
+    args = [n, np.zeros((n, 2)), np.zeros((n, 2)), np.ones(n), np.zeros(n), np.ones(n),
+            np.ones(n, np.uint8), np.zeros(0, np.uint8), np.zeros(4, np.int64),
+            np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, 2)), np.zeros(n),
+            np.zeros(n), np.zeros((2, n)), np.zeros((2 + 3, n))]
+    with pytest.raises(ValueError, match="pair work arrays too small"):
+        k(*args)
