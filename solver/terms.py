@@ -24,7 +24,7 @@ def pair_reciprocals(r2_eta2, rho_sum, one):
 
     With ``d = 1/((r^2 + eta^2)(rho_i + rho_j))``: ``1/(r^2 + eta^2) = d (rho_i + rho_j)`` and
     ``1/(rho_i + rho_j) = d (r^2 + eta^2)`` (exact up to rounding, a few ulps). A division
-    costs as much as ten multiplications in the pair loop, which needs both reciprocals (the
+    costs several multiplications' time in the pair loop, which needs both reciprocals (the
     time step, density diffusion and laminar viscosity use the first, artificial viscosity
     the second); the densities' own reciprocals come per particle (``solver.interact``).
     ``one`` is 1 in the loop's float type.
