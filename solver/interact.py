@@ -36,8 +36,11 @@ A pair costs one division and one square root: ``1/rho`` comes per particle (a r
 ``pair_val``) and ``1/(r^2 + eta^2)``, ``1/(rho_i + rho_j)`` from one division
 (:func:`solver.terms.pair_reciprocals`), where the straight formulas divide five times;
 neighbour indices are unsigned, which drops Numba's negative-index wraparound code. Measured
-against the previous loop in one process, alternating, on a busy 2-core host (2026-12-21):
-10 % less time on the 21k-particle 2-D dam break, 15 % less on the 17,811-particle 3-D one.
+against the previous loop (2026-12-21, a 2-core host whose speed drifted by 2x, so ranges):
+the force evaluation alone, alternated in one process, 10 % less time on the 21k-particle 2-D
+dam break and 15 % less on the 17,811-particle 3-D one; whole runs of the benchmarks,
+alternated, 1.3-1.6x the particle-steps per second in 2-D on 1 thread and 1.4x in 3-D on 2
+(README, "Measured figures").
 """
 
 from __future__ import annotations
