@@ -109,10 +109,10 @@ def zone_report(st: State) -> Any:
     return ZoneReport()
 
 
-def snapshot_of(st: State, part: int) -> snap_io.Snapshot:
-    """The current state as a snapshot (active particles in their current order)."""
+def snapshot_of(st: State, part: int, zones: Any) -> snap_io.Snapshot:
+    """The current state as a snapshot (active particles in their current order); ``zones``
+    (:func:`zone_report` of the run) adds the zones' restart arrays and balance."""
     cfg = st.cfg
-    zones = zone_report(st)
     f = cfg.features
     n = st.n
     a = st.arrays
@@ -373,7 +373,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
         nonlocal last_good, last_step
         path = snap_io.snapshot_path(data, k)
         stepper.sync_host(st)  # a GPU run copies its particles back for the snapshot
-        snap_io.write_snapshot(path, snapshot_of(st, k))
+        snap_io.write_snapshot(path, snapshot_of(st, k, zones))
         last_good, last_step = path, st.step
 
     def kept() -> str:
@@ -436,7 +436,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                     part += 1
                     next_out = next_output_time(st.time, cfg.time_out)
                     write_part(part)
-                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                    _log_part(st, log, zones, part, last_dt, time.perf_counter() - wall0)
                 now = time.perf_counter()
                 if progress is not None and now - last_progress > (1.0 if tty else 10.0):
                     last_progress = now
@@ -445,7 +445,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                 if last_step != st.step:  # the state is between two steps: consistent
                     part += 1
                     write_part(part)
-                    _log_part(st, log, part, last_dt, time.perf_counter() - wall0)
+                    _log_part(st, log, zones, part, last_dt, time.perf_counter() - wall0)
                 status = "interrupted"
                 message = (f"interrupted by {signal.Signals(stop.signum).name} at step "
                            f"{st.step}, t = {st.time:.9g} s of {cfg.time_max:g} s; {kept()}; "
@@ -529,9 +529,9 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     return summary
 
 
-def _log_part(st: State, log: RunLog, part: int, last_dt: float, wall: float) -> None:
+def _log_part(st: State, log: RunLog, zones: Any, part: int, last_dt: float,
+              wall: float) -> None:
     """The Run.csv row and Run.out line of snapshot ``part`` (appended to disk at once)."""
-    zones = zone_report(st)
     log.rows.append([part, repr(st.time), st.step, last_dt, st.n, st.n_out, round(wall, 3)]
                     + zones.csv_values(st))
     for msg in zones.drain_log(st):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import statistics
 
 
 def pid_alive(pid: int) -> bool:
@@ -110,10 +111,7 @@ def runnable_others(samples: int = 7, interval_s: float = 0.003) -> float | None
             time.sleep(interval_s)
     if not counts:
         return None
-    counts.sort()
-    mid = len(counts) // 2
-    median = counts[mid] if len(counts) % 2 else 0.5 * (counts[mid - 1] + counts[mid])
-    return max(0.0, median - 1.0)
+    return max(0.0, statistics.median(counts) - 1.0)
 
 
 def cores_busy(threads: int, cores: int | None = None) -> tuple[float, int] | None:
