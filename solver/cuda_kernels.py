@@ -3,10 +3,11 @@ time-step reductions, Verlet and Symplectic updates with the exclusion flags.
 
 One thread per particle (or per chunk of cells for the scan). The formulas are the device
 functions of ``solver.cuda_terms``, compiled from the same Python functions as the CPU kernels
-(``solver.cpu_terms``); the loop structure of :func:`make_interact` is that of
-``solver.interact.make_interact`` (gather over the cell-sorted neighbours, feature constants
-folded into a kernel built per combination), with a branch instead of a mask for pairs outside
-the support (a warp skips them together). ``solver.cuda_stepper`` launches them.
+(``solver.cpu_terms``). :func:`make_interact` folds the feature constants into a kernel built
+per combination as ``solver.interact.make_interact`` does, but gathers: each thread sums over
+all neighbours of its particle (the CPU loop evaluates each pair once and adds it to both
+particles, which on a GPU would take atomics), with a branch for pairs outside the support (a
+warp skips them together). ``solver.cuda_stepper`` launches them.
 
 * Cell sort: a counting sort by cell, as ``solver.neighbours.sort_by_cell`` but not stable:
   a histogram with atomics (:func:`count_cells`, whose atomic return value is each particle's

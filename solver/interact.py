@@ -5,7 +5,7 @@ plain constants (pattern B of ``shared/reference/model-codebases.md`` section 3)
 disabled terms away, each combination is compiled once and cached on disk, and no jitted
 function is captured or passed. The formulas are the compiled functions of
 ``solver.cpu_terms`` (the same Python functions the GPU kernels compile); this module only
-forms the pair geometry, masks pairs and accumulates.
+forms the pair geometry, masks pairs and accumulates into both particles of a pair.
 
 Physics (DualSPHysics 5.4 ``JSphCpu::InteractionForcesFluid`` and ``InteractionForcesBound``;
 ``shared/reference/dualsphysics.md`` section 3), with ``r_ij = r_i - r_j``, ``v_ij = v_i - v_j``
@@ -22,25 +22,32 @@ and ``grad_i W_ij = F_ij r_ij``:
   skips only the boundary pairs;
 * ``viscdt_i = max_j (v_ij . r_ij)/(r^2 + eta^2)`` for the time step.
 
-Speed (measured on the 21k-particle 2-D dam break, CPU time of one force evaluation on one
-thread, loaded machine: 39 ms before this layout, 15-21 ms with it): the neighbour data are
-copied once per evaluation into contiguous rows (:class:`solver.stepper.PairWork`), a pair
-outside the support leaves the loop at once, and the choices per pair inside it (fluid or
-boundary neighbour, approaching or not) are selects. Fourtakas' hydrostatic density
-difference is a short series instead of a ``pow`` per pair. A branch-free loop that computes
-every candidate and masks the outside ones, which LLVM vectorises, measured 2x slower (36-41
-ms): the candidate ranges are short (about 10 in 2-D) and half of them lie outside. In
-precision 32 the pair arithmetic is float32, with the pair distance formed in float64 from
-the float64 positions first (so it is as exact as DualSPHysics' cell-relative positions).
-A pair costs one division and one square root: ``1/rho`` comes per particle (a row of
-``pair_val``) and ``1/(r^2 + eta^2)``, ``1/(rho_i + rho_j)`` from one division
+Each pair once. A particle meets only the neighbours after it in the cell order (the rest of
+its own row of cells, then the later rows of its 5 x 5 (x 5) stencil of cells of h) and the pair
+adds its terms to both particles: half the candidates and half the square roots, divisions
+and kernel evaluations of a gather loop.
+Threads take slabs of z-planes in two colours (:func:`solver.neighbours.slab_bounds`), so no
+two threads add to one particle at once; the sums run in a fixed order for a given thread
+count (a restart continues bit for bit), and differ from the gather loop's in the last bits
+(1e-15 relative on the dam break). A particle's cell is the one the sort gave it, not the one
+of its position now (DualSPHysics' ``dcell``): in the Symplectic corrector each pair is still
+met exactly once. Measured 2026-12-21 on the 21k-particle 2-D dam break, one force
+evaluation alternated in one process against the gather loop of the previous version: 0.79-
+0.86x its CPU time on one thread; with each particle's neighbour data in one row of
+``pair_val`` (one cache line in 2-D float64) instead of one array per quantity, 0.81x.
+
+Inside the loop: a pair outside the support leaves at once, and the choices per pair inside
+it (fluid or boundary neighbour, approaching or not) are selects. Fourtakas' hydrostatic
+density difference is a short series instead of a ``pow`` per pair. A branch-free loop that
+computes every candidate and masks the outside ones, which LLVM vectorises, measured 2x
+slower (the candidate ranges are short and half of them lie outside). In precision 32 the
+pair arithmetic is float32, with the pair distance formed in float64 from the float64
+positions first (so it is as exact as DualSPHysics' cell-relative positions). A pair costs
+one division and one square root: ``1/rho`` comes per particle (a column of ``pair_val``) and
+``1/(r^2 + eta^2)``, ``1/(rho_i + rho_j)`` from one division
 (:func:`solver.terms.pair_reciprocals`), where the straight formulas divide five times;
-neighbour indices are unsigned, which drops Numba's negative-index wraparound code. Measured
-against the previous loop (2026-12-21, a 2-core host whose speed drifted by 2x, so ranges):
-the force evaluation alone, alternated in one process, 10 % less time on the 21k-particle 2-D
-dam break and 15 % less on the 17,811-particle 3-D one; whole runs of the benchmarks,
-alternated, 1.3-1.6x the particle-steps per second in 2-D on 1 thread and 1.4x in 3-D on 2
-(README, "Measured figures").
+neighbour indices are unsigned, which drops Numba's negative-index wraparound code (README,
+"Measured figures").
 """
 
 from __future__ import annotations
@@ -73,13 +80,11 @@ from solver.layout import (
     BUFFER,
     C_BK,
     C_C0,
-    C_CELL_INV,
     C_DDTGZ,
     C_DDTKH,
     C_ETA2,
     C_GAMMA,
     C_H,
-    C_ORIGIN,
     C_RHO0,
     C_SUPPORT2,
     C_TENSILE_ODW,
@@ -91,6 +96,7 @@ from solver.layout import (
     P_DDTGZ,
     P_GAMMA,
     P_RHO0,
+    pair_row_start,
 )
 from solver.layout import C_AK as _C_AK
 
@@ -137,22 +143,33 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
     MOLTENI = int(DensityDT.MOLTENI)  # noqa: N806
     FOURTAKAS = int(DensityDT.FOURTAKAS)  # noqa: N806
     NC = CELLS_PER_SUPPORT  # noqa: N806
-    NO_INFLOW = not INFLOW  # noqa: N806
     FT = np.float32 if F32 else np.float64  # noqa: N806
+    V0 = pair_row_start(DIM, F32)  # noqa: N806
 
     @njit(parallel=True, cache=True, fastmath=set(FASTMATH), error_model="numpy")
     def interact(n, pos, vel, rho, press, mass, ptype, phase, cell_begin, grid, cst, pcst, ace,
-                 arho, viscdt, pair_pos, pair_val):
-        """Forces, density rates and viscdt of particles ``0..n-1`` (gather over neighbours).
+                 arho, viscdt, pair_val, pair_acc, slabs):
+        """Forces, density rates and viscdt of particles ``0..n-1``, each pair evaluated once.
 
         ``grid`` = (ncx, ncy, ncz); ``cell_begin[c]`` is the first sorted particle of cell c.
-        ``pair_pos`` (dim, >= n) float64 and ``pair_val`` (dim + 4, >= n) of the loop's float
-        type are work arrays: the neighbour data are copied there first, one contiguous row
-        per component (velocity, density, pressure, mass, 1/density), so each neighbour
-        range is read from a few contiguous rows in the loop's float type.
+        A particle meets only the neighbours after it in the cell order (the rest of its own
+        row of cells, then the stencil's later rows) and each pair adds its terms to both:
+        ``grad_j W_ji = -grad_i W_ij``, the pressure, viscosity and tensile factors are
+        symmetric, continuity and density diffusion take the partner's mass and density.
+        Threads work on slabs of z-planes in two colours (:func:`slab_bounds`), so no two add
+        to one particle at once, and the sums run in a fixed order for a given thread count.
+
+        ``pair_val`` (>= n, ``solver.layout.pair_row_width``) and ``pair_acc`` (2, >= n) of
+        the loop's float type are work arrays: each particle's neighbour data in one row (in
+        float64 the position, then velocity, density, pressure, mass, 1/density), its
+        density-diffusion sum and boundary-neighbour count; ``slabs`` are those of
+        ``solver.neighbours.slab_bounds``. In precision 32 positions are read from ``pos``:
+        the pair distance is formed in float64 first.
         """
         # The loops do not check bounds: work arrays too small would be written past their end.
-        if pair_val.shape[0] < DIM + 4 or pair_val.shape[1] < n or pair_pos.shape[1] < n:
+        if (pair_val.shape[1] < V0 + DIM + 4 or pair_val.shape[0] < n
+                or pair_acc.shape[0] < 2 or pair_acc.shape[1] < n
+                or slabs.shape[0] < slabs[0] + 2):
             raise ValueError("pair work arrays too small (solver.stepper.PairWork)")
         zero = FT(0.0)
         one = FT(1.0)
@@ -175,192 +192,232 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         odw = FT(cst[C_TENSILE_ODW])
         t_pos = FT(0.01)
         t_neg = FT(-0.2)
-        cell_inv = cst[C_CELL_INV]
-        ox = cst[C_ORIGIN]
-        oy = cst[C_ORIGIN + 1]
-        oz = cst[C_ORIGIN + 2]
         ncx = grid[0]
         ncy = grid[1]
         ncz = grid[2]
+        plane = ncx * ncy
         for k in prange(n):
             for d in range(DIM):
-                pair_pos[d, k] = pos[k, d]
-                pair_val[d, k] = vel[k, d]
-            pair_val[DIM, k] = rho[k]
-            pair_val[DIM + 1, k] = press[k]
-            pair_val[DIM + 2, k] = mass[k]
-            pair_val[DIM + 3, k] = 1.0 / rho[k]
-        px = pair_pos[0]
-        pz = pair_pos[DIM - 1]
-        py = pair_pos[1]
-        qvx = pair_val[0]
-        qvz = pair_val[DIM - 1]
-        qvy = pair_val[1]
-        qrho = pair_val[DIM]
-        qp = pair_val[DIM + 1]
-        qm = pair_val[DIM + 2]
-        qir = pair_val[DIM + 3]
-        for i in prange(n):
-            fluid_i = ptype[i] == FLUID
-            ki = 0
-            c0_i = c0
-            rho0_i = cst[C_RHO0]
-            ddtgz_i = cst[C_DDTGZ]
-            inv_gamma_i = 1.0 / cst[C_GAMMA]
-            if TWO_PHASE:
-                # The phase's own constants for density diffusion (solver.multiphase).
-                ki = phase[i]
-                c0_i = pcst[P_C0 + ki]
-                rho0_i = pcst[P_RHO0 + ki]
-                ddtgz_i = pcst[P_DDTGZ + ki]
-                inv_gamma_i = 1.0 / pcst[P_GAMMA + ki]
-            g1, g2, g3, g4 = binomial_coefficients(inv_gamma_i)
-            g1 = FT(g1)
-            g2 = FT(g2)
-            g3 = FT(g3)
-            g4 = FT(g4)
-            rho0_f = FT(rho0_i)
-            gz = FT(ddtgz_i)
-            xi = pos[i, 0]
-            zi = pos[i, DIM - 1]
-            yi = pos[i, 1] if DIM == 3 else 0.0
-            vxi = FT(vel[i, 0])
-            vzi = FT(vel[i, DIM - 1])
-            vyi = FT(vel[i, 1]) if DIM == 3 else zero
-            rhoi = FT(rho[i])
-            pi = FT(press[i])
-            irhoi = one / rhoi
-            tens_i = zero
-            if TENSILE:
-                tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
-            cx = min(max(int((xi - ox) * cell_inv), 0), ncx - 1)
-            cz = min(max(int((zi - oz) * cell_inv), 0), ncz - 1)
-            cy = min(max(int((yi - oy) * cell_inv), 0), ncy - 1) if DIM == 3 else 0
-            ax = zero
-            ay = zero
-            az = zero
-            ar = zero
-            vdt = zero
-            ddt = zero
-            n_bound = 0  # boundary neighbours (DensityDT 1, 2: no diffusion next to walls)
-            x0 = max(cx - NC, 0)
-            x1 = min(cx + NC, ncx - 1)
-            for zz in range(max(cz - NC, 0), min(cz + NC + 1, ncz)):
-                for yy in range(max(cy - NC, 0), min(cy + NC + 1, ncy)):
-                    row = (zz * ncy + yy) * ncx
-                    jbeg = cell_begin[row + x0]
-                    jend = cell_begin[row + x1 + 1]
-                    if not fluid_i:
-                        # Boundary particle: continuity and viscdt from fluid neighbours only.
-                        for jj in range(jbeg, jend):
-                            j = np.uint64(jj)  # unsigned: no negative-index wraparound code
-                            b_drx = FT(xi - px[j])
-                            b_drz = FT(zi - pz[j])
-                            b_dry = FT(yi - py[j]) if DIM == 3 else zero
-                            b_r2 = b_drx * b_drx + b_dry * b_dry + b_drz * b_drz
-                            b_ptj = ptype[j]
-                            b_fluid_j = (b_ptj == FLUID) | (INFLOW & (b_ptj == BUFFER))
-                            if not ((b_r2 < support2) & (b_r2 > tiny) & b_fluid_j):
-                                continue
-                            b_q = np.sqrt(b_r2) * inv_h
-                            if KERNEL == WENDLAND:
-                                b_fac = wendland_f_inside(one - half * b_q, bk)
-                            else:
-                                b_fac = FT(cubic_f(b_q, bk))
-                            b_dvx = vxi - qvx[j]
-                            b_dvz = vzi - qvz[j]
-                            b_dvy = vyi - qvy[j] if DIM == 3 else zero
-                            b_dot = b_drx * b_dvx + b_dry * b_dvy + b_drz * b_dvz
-                            b_dot_ir2 = b_dot / (b_r2 + eta2)
-                            vdt = max(vdt, b_dot_ir2)
-                            ar += continuity_term(qm[j], b_dot * b_fac, rhoi, qir[j])
-                        continue
-                    for jj in range(jbeg, jend):
-                        j = np.uint64(jj)  # as above
-                        drx = FT(xi - px[j])
-                        drz = FT(zi - pz[j])
-                        dry = FT(yi - py[j]) if DIM == 3 else zero
-                        r2 = drx * drx + dry * dry + drz * drz
-                        ptj = ptype[j]
-                        # Buffer particles are fluid neighbours of fluid and walls alike, so a
-                        # buffer particle turning fluid (or fluid turning buffer) changes
-                        # nothing a wall sees; only removals need solver.inflow's correction.
-                        fluid_j = (ptj == FLUID) | (INFLOW & (ptj == BUFFER))
-                        bound_j = (ptj != FLUID) & (NO_INFLOW | (ptj != BUFFER))
-                        inside = (r2 < support2) & (r2 > tiny)
-                        if not inside:
-                            continue
-                        if TWO_PHASE and INFLOW:
-                            # Water does not see an air zone's buffer: that buffer stands for
-                            # the open atmosphere, which gives way to water (kinematic buffer
-                            # particles would stop and compress it like a wall); water
-                            # reaching the zone leaves through it (solver.inflow).
-                            if ki == 0 and ptj == BUFFER and phase[j] != 0:
-                                continue
-                        q = np.sqrt(r2) * inv_h
-                        if KERNEL == WENDLAND:
-                            fac = wendland_f_inside(one - half * q, bk)
-                        else:
-                            fac = FT(cubic_f(q, bk))
-                        frx = fac * drx
-                        fry = fac * dry
-                        frz = fac * drz
-                        dvx = vxi - qvx[j]
-                        dvz = vzi - qvz[j]
-                        dvy = vyi - qvy[j] if DIM == 3 else zero
-                        dot = drx * dvx + dry * dvy + drz * dvz
-                        mj = qm[j]
-                        rhoj = qrho[j]
-                        irhoj = qir[j]
-                        pj = qp[j]
-                        ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
-                        dot_ir2 = dot * ir2
-                        vdt = max(vdt, dot_ir2)
-                        ar += continuity_term(mj, dvx * frx + dvy * fry + dvz * frz, rhoi, irhoj)
-                        prs = pressure_term(pi, pj, irhoi, irhoj)
-                        if TENSILE:
-                            if KERNEL == WENDLAND:
-                                wab = FT(wendland_w(q, ak))
-                            else:
-                                wab = FT(cubic_w(q, ak))
-                            tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
-                            prs += tensile_term(wab, odw, tens_i, tens_j)
-                        vis = vis_f if fluid_j else vis_b
-                        if VISCO == ARTIFICIAL:
-                            prs += artificial_viscosity(dot, dot_ir2, irsum, vis, zero)
-                        p_vpm = -prs * mj
-                        ax += p_vpm * frx
-                        ay += p_vpm * fry
-                        az += p_vpm * frz
-                        if VISCO == LAMINAR:
-                            dot_rf = drx * frx + dry * fry + drz * frz
-                            lam = mj * laminar_viscosity(vis, dot_rf, ir2, irsum)
-                            ax += lam * dvx
-                            ay += lam * dvy
-                            az += lam * dvz
-                        if DDT != 0:
-                            # Two-phase: never diffuse density across the interface (it would
-                            # move water density into the air).
-                            same = fluid_j
-                            if TWO_PHASE:
-                                same = same & (phase[j] == ki)
-                            dot_rf_ir2 = (drx * frx + dry * fry + drz * frz) * ir2
-                            if DDT == MOLTENI:
-                                d = ddt_molteni(mj, rhoi, irhoj, dot_rf_ir2, one)
-                            else:
-                                drh = hydrostatic_density_difference(gz * drz, rho0_f, g1, g2,
-                                                                     g3, g4)
-                                d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh, dot_rf_ir2)
-                            ddt += d if same else zero
-                            if DDT == MOLTENI or DDT == FOURTAKAS:
-                                n_bound += bound_j
-            if DDT != 0 and fluid_i and n_bound == 0:
-                ar += FT(cst[C_DDTKH] * c0_i) * ddt
-            arho[i] = ar
-            viscdt[i] = vdt
-            ace[i, 0] = ax
-            ace[i, DIM - 1] = az
-            if DIM == 3:
-                ace[i, 1] = ay
+                if not F32:
+                    pair_val[k, d] = pos[k, d]
+                pair_val[k, V0 + d] = vel[k, d]
+                ace[k, d] = 0.0
+            pair_val[k, V0 + DIM] = rho[k]
+            pair_val[k, V0 + DIM + 1] = press[k]
+            pair_val[k, V0 + DIM + 2] = mass[k]
+            pair_val[k, V0 + DIM + 3] = 1.0 / rho[k]
+            pair_acc[0, k] = 0.0
+            pair_acc[1, k] = 0.0
+            arho[k] = 0.0
+            viscdt[k] = 0.0
+        qddt = pair_acc[0]
+        qnb = pair_acc[1]
+        n_slabs = slabs[0]
+        zslab = slabs[1:]
+        for colour in range(2):
+            for t in prange((n_slabs - colour + 1) // 2):
+                s = 2 * t + colour
+                c = zslab[s] * plane
+                for i in range(cell_begin[c], cell_begin[zslab[s + 1] * plane]):
+                    # i's cell is the one the sort put it in (DualSPHysics' dcell), not the
+                    # one of its position now: each pair is met exactly once after a move too
+                    while cell_begin[c + 1] <= i:
+                        c += 1
+                    cz = c // plane
+                    cy = (c - cz * plane) // ncx
+                    cx = c - cz * plane - cy * ncx
+                    pti = ptype[i]
+                    fluid_i = pti == FLUID
+                    like_i = fluid_i | (INFLOW & (pti == BUFFER))  # a fluid neighbour to j
+                    ki = 0
+                    rho0_i = cst[C_RHO0]
+                    ddtgz_i = cst[C_DDTGZ]
+                    inv_gamma_i = 1.0 / cst[C_GAMMA]
+                    if TWO_PHASE:
+                        # The phase's own constants for density diffusion (solver.multiphase),
+                        # which sums over pairs of one phase only: they are the pair's.
+                        ki = phase[i]
+                        rho0_i = pcst[P_RHO0 + ki]
+                        ddtgz_i = pcst[P_DDTGZ + ki]
+                        inv_gamma_i = 1.0 / pcst[P_GAMMA + ki]
+                    g1, g2, g3, g4 = binomial_coefficients(inv_gamma_i)
+                    g1 = FT(g1)
+                    g2 = FT(g2)
+                    g3 = FT(g3)
+                    g4 = FT(g4)
+                    rho0_f = FT(rho0_i)
+                    gz = FT(ddtgz_i)
+                    xi = pos[i, 0]
+                    zi = pos[i, DIM - 1]
+                    yi = pos[i, 1] if DIM == 3 else 0.0
+                    vxi = FT(vel[i, 0])
+                    vzi = FT(vel[i, DIM - 1])
+                    vyi = FT(vel[i, 1]) if DIM == 3 else zero
+                    rhoi = FT(rho[i])
+                    pi = FT(press[i])
+                    mi = FT(mass[i])
+                    irhoi = pair_val[i, V0 + DIM + 3]
+                    tens_i = zero
+                    if TENSILE:
+                        tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
+                    vis_of_i = vis_f if like_i else vis_b  # the coefficient j sees in i
+                    ax = zero
+                    ay = zero
+                    az = zero
+                    ar = zero
+                    vdt = zero
+                    ddt = zero
+                    n_bound = zero  # boundary neighbours (DensityDT 1, 2: none next to walls)
+                    x0 = max(cx - NC, 0)
+                    x1 = min(cx + NC, ncx - 1)
+                    for zz in range(cz, min(cz + NC + 1, ncz)):
+                        for yy in range(max(cy - NC, 0) if zz > cz else cy,
+                                        min(cy + NC + 1, ncy)):
+                            row = (zz * ncy + yy) * ncx
+                            # own row: the particles after i; a later row: the stencil's cells
+                            own = zz == cz and yy == cy
+                            jbeg = i + 1 if own else cell_begin[row + x0]
+                            for jj in range(jbeg, cell_begin[row + x1 + 1]):
+                                j = np.uint64(jj)  # unsigned: no negative-index wraparound
+                                drx = FT(xi - (pos[j, 0] if F32 else pair_val[j, 0]))
+                                drz = FT(zi - (pos[j, DIM - 1] if F32 else pair_val[j, DIM - 1]))
+                                dry = zero
+                                if DIM == 3:
+                                    dry = FT(yi - (pos[j, 1] if F32 else pair_val[j, 1]))
+                                r2 = drx * drx + dry * dry + drz * drz
+                                if not ((r2 < support2) & (r2 > tiny)):
+                                    continue
+                                ptj = ptype[j]
+                                fluid_j = ptj == FLUID
+                                like_j = fluid_j | (INFLOW & (ptj == BUFFER))
+                                # A fluid particle takes every term from any neighbour, a wall
+                                # (or buffer) particle continuity and viscdt from fluid (and
+                                # buffer) neighbours; wall-wall pairs do nothing (DBC).
+                                do_i = fluid_i | like_j
+                                do_j = fluid_j | like_i
+                                if TWO_PHASE and INFLOW:
+                                    # Water does not see an air zone's buffer: it stands for
+                                    # the open atmosphere, which gives way to water (kinematic
+                                    # buffer particles would stop it like a wall); water
+                                    # reaching the zone leaves through it (solver.inflow).
+                                    kj = phase[j]
+                                    if fluid_i and ki == 0 and ptj == BUFFER and kj != 0:
+                                        do_i = False
+                                    if fluid_j and kj == 0 and pti == BUFFER and ki != 0:
+                                        do_j = False
+                                if not (do_i | do_j):
+                                    continue
+                                q = np.sqrt(r2) * inv_h
+                                if KERNEL == WENDLAND:
+                                    fac = wendland_f_inside(one - half * q, bk)
+                                else:
+                                    fac = FT(cubic_f(q, bk))
+                                frx = fac * drx
+                                fry = fac * dry
+                                frz = fac * drz
+                                dvx = vxi - pair_val[j, V0]
+                                dvz = vzi - pair_val[j, V0 + DIM - 1]
+                                dvy = vyi - pair_val[j, V0 + 1] if DIM == 3 else zero
+                                dot = drx * dvx + dry * dvy + drz * dvz
+                                mj = pair_val[j, V0 + DIM + 2]
+                                rhoj = pair_val[j, V0 + DIM]
+                                irhoj = pair_val[j, V0 + DIM + 3]
+                                pj = pair_val[j, V0 + DIM + 1]
+                                ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
+                                dot_ir2 = dot * ir2
+                                dv_grad = dvx * frx + dvy * fry + dvz * frz
+                                if do_i:
+                                    vdt = max(vdt, dot_ir2)
+                                    ar += continuity_term(mj, dv_grad, rhoi, irhoj)
+                                if do_j:
+                                    viscdt[j] = max(viscdt[j], dot_ir2)
+                                    arho[j] += continuity_term(mi, dv_grad, rhoj, irhoi)
+                                full_i = fluid_i & do_i
+                                full_j = fluid_j & do_j
+                                if not (full_i | full_j):
+                                    continue
+                                prs = pressure_term(pi, pj, irhoi, irhoj)
+                                if TENSILE:
+                                    if KERNEL == WENDLAND:
+                                        wab = FT(wendland_w(q, ak))
+                                    else:
+                                        wab = FT(cubic_w(q, ak))
+                                    tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
+                                    prs += tensile_term(wab, odw, tens_i, tens_j)
+                                vis_of_j = vis_f if like_j else vis_b
+                                dot_rf = drx * frx + dry * fry + drz * frz
+                                # Two-phase: never diffuse density across the interface (it
+                                # would move water density into the air).
+                                same = True
+                                if TWO_PHASE:
+                                    same = phase[j] == ki
+                                if full_i:
+                                    prs_i = prs
+                                    if VISCO == ARTIFICIAL:
+                                        prs_i += artificial_viscosity(dot, dot_ir2, irsum,
+                                                                      vis_of_j, zero)
+                                    p_vpm = -prs_i * mj
+                                    ax += p_vpm * frx
+                                    ay += p_vpm * fry
+                                    az += p_vpm * frz
+                                    if VISCO == LAMINAR:
+                                        lam = mj * laminar_viscosity(vis_of_j, dot_rf, ir2,
+                                                                     irsum)
+                                        ax += lam * dvx
+                                        ay += lam * dvy
+                                        az += lam * dvz
+                                    if DDT == MOLTENI:
+                                        d = ddt_molteni(mj, rhoi, irhoj, dot_rf * ir2, one)
+                                    elif DDT != 0:
+                                        drh = hydrostatic_density_difference(
+                                            gz * drz, rho0_f, g1, g2, g3, g4)
+                                        d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh,
+                                                          dot_rf * ir2)
+                                    if DDT != 0:
+                                        ddt += d if (like_j & same) else zero
+                                        if DDT == MOLTENI or DDT == FOURTAKAS:
+                                            n_bound += zero if like_j else one
+                                if full_j:
+                                    prs_j = prs
+                                    if VISCO == ARTIFICIAL:
+                                        prs_j += artificial_viscosity(dot, dot_ir2, irsum,
+                                                                      vis_of_i, zero)
+                                    p_vpm_j = prs_j * mi  # grad_j W_ji = -grad_i W_ij
+                                    ace[j, 0] += p_vpm_j * frx
+                                    ace[j, DIM - 1] += p_vpm_j * frz
+                                    if DIM == 3:
+                                        ace[j, 1] += p_vpm_j * fry
+                                    if VISCO == LAMINAR:
+                                        lam_j = mi * laminar_viscosity(vis_of_i, dot_rf, ir2,
+                                                                       irsum)
+                                        ace[j, 0] -= lam_j * dvx
+                                        ace[j, DIM - 1] -= lam_j * dvz
+                                        if DIM == 3:
+                                            ace[j, 1] -= lam_j * dvy
+                                    if DDT == MOLTENI:
+                                        d_j = ddt_molteni(mi, rhoj, irhoi, dot_rf * ir2, one)
+                                    elif DDT != 0:
+                                        drh_j = hydrostatic_density_difference(
+                                            -(gz * drz), rho0_f, g1, g2, g3, g4)
+                                        d_j = ddt_fourtakas(mi, rhoj, rhoi, irhoi, drh_j,
+                                                            dot_rf * ir2)
+                                    if DDT != 0:
+                                        qddt[j] += d_j if (like_i & same) else zero
+                                        if DDT == MOLTENI or DDT == FOURTAKAS:
+                                            qnb[j] += zero if like_i else one
+                    arho[i] += ar
+                    viscdt[i] = max(viscdt[i], vdt)
+                    ace[i, 0] += ax
+                    ace[i, DIM - 1] += az
+                    if DIM == 3:
+                        ace[i, 1] += ay
+                    qddt[i] += ddt
+                    qnb[i] += n_bound
+        if DDT != 0:
+            # DensityDT 1 and 2 with DBC: no diffusion for a fluid particle next to a wall.
+            for i in prange(n):
+                if ptype[i] == FLUID and qnb[i] == zero:
+                    c0_i = pcst[P_C0 + phase[i]] if TWO_PHASE else c0
+                    arho[i] += FT(cst[C_DDTKH] * c0_i) * qddt[i]
 
     return interact

@@ -52,3 +52,13 @@ OUT_REASONS = {OUT_POSITION: "position", OUT_DENSITY: "density"}
 #: every step.
 PERSISTENT = ("pos", "vel", "rho", "mass", "ptype", "mk", "idp", "vel_m1", "rho_m1", "phase",
               "zone")
+
+
+def pair_row_start(dim: int, f32: bool) -> int:
+    """Column of the velocity in a ``pair_val`` row: float64 rows start with the position."""
+    return 0 if f32 else dim
+
+
+def pair_row_width(dim: int, f32: bool) -> int:
+    """Columns of a ``pair_val`` row (``solver.stepper.PairWork``)."""
+    return pair_row_start(dim, f32) + dim + 4

@@ -85,3 +85,51 @@ def gather(arr, order, out, n):
     """Entries ``0..n-1`` of a 1-D array in sorted order: ``out[k] = arr[order[k]]``."""
     for k in prange(n):
         out[k] = arr[order[k]]
+
+
+#: Pair-loop work of a fluid particle against a wall particle's (which only tests candidates
+#: and takes continuity from fluid ones): 2.3-3.1 us against 0.23 us a particle, measured on
+#: the 3-D dam break's slabs (dp 0.02, 1 thread, 2026-12-21).
+FLUID_WORK = 10
+
+
+@njit(cache=True)
+def slab_bounds(n, cell_begin, ptype, grid, nc, nt, slabs):
+    """Cut the cell grid into slabs of whole z-planes for the pair loop's two colours.
+
+    Fills ``slabs[0]`` with the slab count S and ``slabs[1..S+1]`` with the slabs' first
+    planes (``slabs[S + 1] = ncz``), for ``nt`` threads. A slab's pairs write to its own
+    planes and to the ``nc`` planes above it, so every slab spans at least ``nc`` planes: then
+    slabs ``s`` and ``s + 2`` never write to the same particle, and the slabs of one colour
+    can run in parallel. Two slabs a thread (one slab for one thread), cut where the running
+    sum of the work (:data:`FLUID_WORK` a fluid particle, 1 any other) is nearest equal shares.
+    """
+    plane = grid[0] * grid[1]
+    ncz = grid[2]
+    b = slabs[1:]
+    b[0] = 0
+    want = min(2 * nt, b.shape[0] - 1)
+    s = 0
+    if want >= 2:
+        total = 0
+        for i in range(n):
+            total += FLUID_WORK if ptype[i] == 1 else 1
+        run = 0
+        for zz in range(ncz - 1):
+            before = run
+            for i in range(cell_begin[zz * plane], cell_begin[(zz + 1) * plane]):
+                run += FLUID_WORK if ptype[i] == 1 else 1
+            share = (s + 1) * total
+            if s + 1 < want and run * want >= share and cell_begin[(zz + 1) * plane] < n:
+                # plane zz crosses the next equal share: cut before or after it, whichever
+                # is nearer the share (planes are coarse in 3-D), if the slab stays thick
+                if share - before * want < run * want - share and zz - b[s] >= nc:
+                    s += 1
+                    b[s] = zz
+                elif zz + 1 - b[s] >= nc:
+                    s += 1
+                    b[s] = zz + 1
+        if s > 0 and ncz - b[s] < nc:
+            s -= 1  # the last slab would be too thin: it joins the one before
+    b[s + 1] = ncz
+    slabs[0] = s + 1

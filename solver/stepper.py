@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from solver.integrators import (
@@ -20,8 +21,16 @@ from solver.integrators import (
     symplectic_pre,
     verlet_update,
 )
-from solver.layout import C_CELL_INV, C_ORIGIN, NO_PHASE, NO_PHASE_CONSTANTS, PERSISTENT
-from solver.neighbours import gather, gather_rows, sort_by_cell
+from solver.layout import (
+    C_CELL_INV,
+    C_ORIGIN,
+    CELLS_PER_SUPPORT,
+    NO_PHASE,
+    NO_PHASE_CONSTANTS,
+    PERSISTENT,
+    pair_row_width,
+)
+from solver.neighbours import gather, gather_rows, slab_bounds, sort_by_cell
 
 if TYPE_CHECKING:  # the state module sits above this one in the import order
     from solver.state import State
@@ -58,25 +67,37 @@ NO_MOTION = NoMotion()
 
 
 class PairWork:
-    """Work arrays of the pair loop: neighbour data in contiguous rows (``solver.interact``).
+    """Work arrays of the pair loop (``solver.interact``).
 
-    ``pos`` is (dim, capacity) float64, ``val`` (dim + 4, capacity) of the run's float type
-    (velocity components, density, pressure, mass, 1/density: the pair loop multiplies by
-    the reciprocal instead of dividing per pair). They grow with the particle arrays.
+    ``val`` is (capacity, ``solver.layout.pair_row_width``) of the run's float type: each
+    particle's neighbour data in one row (in float64 the position, then the velocity
+    components, density, pressure, mass, 1/density: the pair loop multiplies by the
+    reciprocal instead of dividing per pair), so a neighbour costs one or two cache lines.
+    ``acc`` (2, capacity) of the float type holds each particle's density-diffusion sum and
+    boundary-neighbour count, ``slabs`` the loop's slabs of z-planes
+    (``solver.neighbours.slab_bounds``). They grow with the particle arrays.
     """
+
+    #: room for the slabs of up to 128 threads (two a thread)
+    MAX_SLABS = 256
 
     def __init__(self, dim: int, dtype) -> None:
         self.dim = dim
         self.dtype = dtype
-        self.pos = np.zeros((dim, 0))
-        self.val = np.zeros((dim + 4, 0), dtype=dtype)
+        self.width = pair_row_width(dim, np.dtype(dtype) == np.float32)
+        self.val = np.zeros((0, self.width), dtype=dtype)
+        self.acc = np.zeros((2, 0), dtype=dtype)
+        self.slabs = np.zeros(self.MAX_SLABS + 2, dtype=np.int64)
 
-    def rows(self, st: State) -> tuple[np.ndarray, np.ndarray]:
-        """``(pos, val)`` with room for ``st.n_alloc`` particles."""
-        if self.pos.shape[1] < st.n:
-            self.pos = np.zeros((self.dim, st.n_alloc))
-            self.val = np.zeros((self.dim + 4, st.n_alloc), dtype=self.dtype)
-        return self.pos, self.val
+    def rows(self, st: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(val, acc, slabs)`` with room for ``st.n_alloc`` particles, the slabs cut for
+        this step's cell sort and the threads Numba runs now."""
+        if self.val.shape[0] < st.n:
+            self.val = np.zeros((st.n_alloc, self.width), dtype=self.dtype)
+            self.acc = np.zeros((2, st.n_alloc), dtype=self.dtype)
+        slab_bounds(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid, CELLS_PER_SUPPORT,
+                    numba.get_num_threads(), self.slabs)
+        return self.val, self.acc, self.slabs
 
 
 class StepResult:

@@ -20,6 +20,7 @@ from solver.features import (
     ViscoTreatment,
 )
 from solver.interact import FASTMATH
+from solver.layout import pair_row_width
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -56,8 +57,8 @@ def _fresh_ir(features):
     args = (n, np.zeros((n, features.dim)), np.zeros((n, features.dim)), np.ones(n), np.zeros(n),
             np.ones(n), np.ones(n, np.uint8), np.zeros(n, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
-            np.zeros(n), np.zeros(n), np.zeros((features.dim, n)),
-            np.zeros((features.dim + 4, n)))  # PairWork rows
+            np.zeros(n), np.zeros(n), np.zeros((n, pair_row_width(features.dim, False))),
+            np.zeros((2, n)), np.array([1, 0, 1]))  # PairWork rows: one slab
     try:
         fresh(*args)
     finally:
@@ -126,6 +127,6 @@ def test_pair_loop_refuses_too_small_work_arrays():
     args = [n, np.zeros((n, 2)), np.zeros((n, 2)), np.ones(n), np.zeros(n), np.ones(n),
             np.ones(n, np.uint8), np.zeros(0, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, 2)), np.zeros(n),
-            np.zeros(n), np.zeros((2, n)), np.zeros((2 + 3, n))]
+            np.zeros(n), np.zeros((n, 2 + 3)), np.zeros((2, n)), np.array([1, 0, 1])]
     with pytest.raises(ValueError, match="pair work arrays too small"):
         k(*args)
