@@ -108,7 +108,7 @@ def slab_bounds(n, cell_begin, ptype, grid, nc, nt, slabs):
     ncz = grid[2]
     b = slabs[1:]
     b[0] = 0
-    want = min(2 * nt, b.shape[0] - 1)
+    want = min(2 * nt, b.shape[0] - 1) if nt > 1 else 1
     s = 0
     if want >= 2:
         total = 0
