@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
+from solver.layout import FLUID
 
 
 def grid_shape(dmin: np.ndarray, dmax: np.ndarray, cell: float, dim: int) -> np.ndarray:
@@ -113,12 +114,12 @@ def slab_bounds(n, cell_begin, ptype, grid, nc, nt, slabs):
     if want >= 2:
         total = 0
         for i in range(n):
-            total += FLUID_WORK if ptype[i] == 1 else 1
+            total += FLUID_WORK if ptype[i] == FLUID else 1
         run = 0
         for zz in range(ncz - 1):
             before = run
             for i in range(cell_begin[zz * plane], cell_begin[(zz + 1) * plane]):
-                run += FLUID_WORK if ptype[i] == 1 else 1
+                run += FLUID_WORK if ptype[i] == FLUID else 1
             share = (s + 1) * total
             if s + 1 < want and run * want >= share and cell_begin[(zz + 1) * plane] < n:
                 # plane zz crosses the next equal share: cut before or after it, whichever
