@@ -169,8 +169,9 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         # The loops do not check bounds: work arrays too small would be written past their end.
         if (pair_val.shape[1] < V0 + DIM + 4 or pair_val.shape[0] < n
                 or pair_acc.shape[0] < 2 or pair_acc.shape[1] < n
-                or slabs.shape[0] < slabs[0] + 2):
-            raise ValueError("pair work arrays too small (solver.stepper.PairWork)")
+                or slabs[0] < 1 or slabs.shape[0] < slabs[0] + 2):
+            raise ValueError("pair work arrays too small or slabs not cut "
+                             "(solver.stepper.PairWork)")
         zero = FT(0.0)
         one = FT(1.0)
         half = FT(0.5)

@@ -89,14 +89,17 @@ class PairWork:
         self.acc = np.zeros((2, 0), dtype=dtype)
         self.slabs = np.zeros(self.MAX_SLABS + 2, dtype=np.int64)
 
+    def cut_slabs(self, st: State) -> None:
+        """Cut the slabs for this step's cell sort and the threads Numba runs now (once a
+        sort: a Symplectic step's two force evaluations share them)."""
+        slab_bounds(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid, CELLS_PER_SUPPORT,
+                    numba.get_num_threads(), self.slabs)
+
     def rows(self, st: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(val, acc, slabs)`` with room for ``st.n_alloc`` particles, the slabs cut for
-        this step's cell sort and the threads Numba runs now."""
+        """``(val, acc, slabs)`` with room for ``st.n_alloc`` particles."""
         if self.val.shape[0] < st.n:
             self.val = np.zeros((st.n_alloc, self.width), dtype=self.dtype)
             self.acc = np.zeros((2, st.n_alloc), dtype=self.dtype)
-        slab_bounds(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid, CELLS_PER_SUPPORT,
-                    numba.get_num_threads(), self.slabs)
         return self.val, self.acc, self.slabs
 
 
@@ -162,6 +165,7 @@ class Stepper:
             w[tmp_key] = arr
         a["outflag"][:n_old] = 0
         self.zones.after_sort(st)
+        self.pair_work.cut_slabs(st)
 
     def forces(self, st: State) -> None:
         """Pressure from the EOS, then the pair interaction."""
