@@ -13,12 +13,14 @@ demo's defaults: step cavities prefilled, coefsound 10, averaging window from
   the water's c0 here, so about ten times the steps) at dp 0.03, 0.02 and 0.014, the finest
   that fit a 2-core machine's session, beside the single-phase rows at the same dp.
 
-Per row: Y90/dc and V90/Vc on steps 3-8 (each step's window mean, then their mean over the
-six steps), q1/q and q2/q (window means), the storage rate (dV12/dt)/q, eta (window mean)
-and its standard error (batch means),
-the smallest Y90/dp, the splash (the share of the clear-water depth int (1 - C) dy of the
-time-mean profile that lies above Y90, mean over steps 3-8), particles at start and end,
-steps, wall and CPU seconds (all stages), threads and the load.
+Per row: Y90/dc and V90/Vc on steps 3-8 (each step's window mean of the snapshots' values,
+then their mean over the six steps; ``y90p_dc``, ``v90p_vc``, ``min_y90p_dp``: the same of the
+time-mean profile, the measured definition, for rows made since it is in the report), q1/q
+and q2/q (window means; ``q2p_q`` the discharge counted by particle through section 2-2), the
+storage rate (dV12/dt)/q, eta (window mean) and its standard error (batch means), the
+smallest Y90/dp, the splash (the share of the clear-water depth int (1 - C) dy of the
+time-mean profile that lies above the snapshots' mean Y90, mean over steps 3-8), particles at
+start and end, steps, wall and CPU seconds (all stages), threads and the load.
 
     python benchmarks/chute_convergence.py --csv docs/chute-convergence.csv [--only 0.02,0.01]
     python benchmarks/chute_convergence.py --csv docs/chute-convergence.csv --report \\
@@ -55,7 +57,7 @@ FIELDS = ["label", "dp", "two_phase", "visco", "tmax", "window", "particles", "p
           "steps",
           "wall_s", "sphrun_wall_s", "sphrun_cpu_s", "cpu_s", "threads", "y90_dc", "v90_vc",
           "q1_q", "q2_q", "storage_q", "eta", "eta_sem", "min_y90_dp", "splash", "load_before",
-          "load_after", "date"]
+          "load_after", "date", "y90p_dc", "v90p_vc", "min_y90p_dp", "q2p_q"]
 
 
 def rows() -> list[dict]:
@@ -102,13 +104,19 @@ def row_from_demo(out: Path, r: dict, wall: float, cpu: float, threads: int,
     run = json.loads((out / "out" / "run.json").read_text(encoding="utf-8"))
     rep = out / "report"
     steps = pd.read_csv(rep / "steps.csv", sep=";")
+    # y90_dc, v90_vc, min_y90_dp and the splash: the snapshots' mean Y90 and V90, as in every
+    # row of docs/chute-convergence.csv; y90p_dc, v90p_vc, min_y90p_dp: those of the time-mean
+    # profile (the measured definition, the report's Y90 since 2026-12-21), where the report
+    # has both
+    both = "Y90 snapshots [m]" in steps
+    y90s = steps["Y90 snapshots [m]" if both else "Y90 [m]"]
     summ = pd.read_csv(next(rep.glob("*_SpillwaySummary.csv")), sep=";").set_index("quantity")
     prof = pd.read_csv(next(rep.glob("*_SpillwayProfiles.csv")), sep=";")
     t_start = float(summ["t_start [s]"].iloc[0])
     t_end = float(summ["t_end [s]"].iloc[0])
     win = prof[(prof["Time [s]"] >= t_start - 1e-9) & (prof["Time [s]"] <= t_end + 1e-9)]
     splash = []
-    for s, y90 in zip(steps["step"], steps["Y90 [m]"], strict=True):
+    for s, y90 in zip(steps["step"], y90s, strict=True):
         p = win[win["step"] == s - 1].groupby("y [m]")["C [-]"].mean()
         y, water = p.index.to_numpy(), 1.0 - p.to_numpy().clip(0.0, 1.0)
         total = float(np.trapezoid(water, y))
@@ -125,12 +133,17 @@ def row_from_demo(out: Path, r: dict, wall: float, cpu: float, threads: int,
            "wall_s": round(wall, 1), "sphrun_wall_s": round(run.get("wall_s", math.nan), 1),
            "sphrun_cpu_s": round(run.get("cpu_s", math.nan), 1), "cpu_s": round(cpu, 1),
            "threads": threads,
-           "y90_dc": float(steps["Y90/dc"].mean()), "v90_vc": float(steps["V90/Vc"].mean()),
+           "y90_dc": float(steps["Y90/dc snapshots" if both else "Y90/dc"].mean()),
+           "v90_vc": float(steps["V90/Vc snapshots" if both else "V90/Vc"].mean()),
            "q1_q": mean("q1") / Q22, "q2_q": mean("q2") / Q22,
            "storage_q": mean("dV12/dt") / Q22, "eta": mean("eta"),
            "eta_sem": (float(summ.loc["eta", "sem"]) if "sem" in summ.columns
                        and "eta" in summ.index else math.nan),
-           "min_y90_dp": float(steps["Y90 [m]"].min()) / r["dp"],
+           "min_y90_dp": float(y90s.min()) / r["dp"],
+           "y90p_dc": float(steps["Y90/dc"].mean()) if both else math.nan,
+           "v90p_vc": float(steps["V90/Vc"].mean()) if both else math.nan,
+           "min_y90p_dp": float(steps["Y90 [m]"].min()) / r["dp"] if both else math.nan,
+           "q2p_q": mean("q2p") / Q22,
            "splash": float(np.mean(splash)),
            "load_before": round(load0, 2), "load_after": round(os.getloadavg()[0], 2),
            "date": time.strftime("%Y-%m-%d")}
@@ -202,8 +215,9 @@ def report(csv_path: Path, png: Path | None) -> None:
     rs.sort(key=lambda r: (r["label"], -r["dp"]))
     print("| run | dp (m) | particles start/end | steps | sphrun wall (s) | sphrun CPU (s) | "
           "all stages CPU (s) | threads | Y90/dc | V90/Vc | q2/q | storage/q | eta (%, +- SE) | "
-          "min Y90/dp | splash |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "min Y90/dp | splash | Y90/dc, profile | V90/Vc, profile | min Y90/dp, profile | "
+          "q2/q counted |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rs:
         name = r["label"] + (f" (alpha {r['visco']:g})" if r["label"] == "single_fixed_nu"
                              else "")
@@ -213,13 +227,18 @@ def report(csv_path: Path, png: Path | None) -> None:
               f"{r['y90_dc']:.3f} | {r['v90_vc']:.3f} | {r['q2_q']:.3f} | "
               f"{r['storage_q']:+.3f} | {r['eta']:.1f}"
               + (f" +- {r['eta_sem']:.1f}" if math.isfinite(r["eta_sem"]) else "") + " | "
-              f"{r['min_y90_dp']:.1f} | {r['splash']:.3f} |")
+              f"{r['min_y90_dp']:.1f} | {r['splash']:.3f} | {_fmt(r['y90p_dc'], '.3f')} | "
+              f"{_fmt(r['v90p_vc'], '.3f')} | {_fmt(r['min_y90p_dp'], '.1f')} | "
+              f"{_fmt(r['q2p_q'], '.3f')} |")
     single = [r for r in rs if r["label"] == "single"]
     if len(single) >= 3:
         dps = [r["dp"] for r in single]
         print()
-        for q in ("y90_dc", "v90_vc", "q2_q", "eta"):
-            p = observed_order(dps, [r[q] for r in single])
+        for q in ("y90_dc", "v90_vc", "q2_q", "eta", "y90p_dc", "v90p_vc", "q2p_q"):
+            vals = [r[q] for r in single]
+            if not all(math.isfinite(v) for v in vals[-3:]):
+                continue  # a column the older rows lack
+            p = observed_order(dps, vals)
             verdict = ("none (not monotone)" if not math.isfinite(p) else f"{p:.2f}"
                        + (" (the change grows with refinement: not yet converging)"
                           if p <= 0 else ""))
@@ -238,6 +257,10 @@ def report(csv_path: Path, png: Path | None) -> None:
         plot(single, [r for r in rs if r["label"] == "two_phase"], png)
 
 
+def _fmt(x: float, spec: str) -> str:
+    return format(x, spec) if math.isfinite(x) else "-"
+
+
 def plot(single: list[dict], two: list[dict], png: Path) -> None:
     import matplotlib
 
@@ -254,6 +277,10 @@ def plot(single: list[dict], two: list[dict], png: Path) -> None:
                         label=f"V90/Vc, {lab}")
             ax.semilogx([r["dp"] for r in rs], [r["q2_q"] for r in rs], m,
                         label=f"q2/q, {lab}")
+            prof = [r for r in rs if math.isfinite(r["y90p_dc"])]
+            if prof:
+                ax.semilogx([r["dp"] for r in prof], [r["y90p_dc"] for r in prof], m,
+                            mfc="none", label=f"Y90/dc of the time-mean profile, {lab}")
     ax.invert_xaxis()
     ax.set_xlabel("dp (m)")
     ax.set_title("UQ chute Q22, steps 3-8 (window means)")

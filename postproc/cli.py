@@ -353,8 +353,9 @@ def run(opts: Options, out=print) -> list[Path]:
 
             summ = res.summary.set_index("quantity")["mean"]
             nst = len(spec.edges)
-            y90 = np.array([summ.get(f"Y90_{k}", np.nan) for k in range(nst)])
-            v90 = np.array([summ.get(f"V90_{k}", np.nan) for k in range(nst)])
+            # the time-mean profiles, scaled by their own Y90 and V90
+            y90 = np.array([summ.get(f"Y90p_{k}", np.nan) for k in range(nst)])
+            v90 = np.array([summ.get(f"V90p_{k}", np.nan) for k in range(nst)])
             written.append(profiles_png(f"{pngprefix}_Profiles.png", res.y, res.c_mean,
                                         res.v_mean, y90, v90))
     shown = [p for p in written if Path(p).suffix not in (".vtu", ".png")]

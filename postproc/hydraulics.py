@@ -6,7 +6,8 @@ Definitions (method.md section 2-3; validation-data.md section 3):
   unit vector down the chute along it, n the unit normal pointing into the flow;
 * y: distance from the pseudo-bottom along n at a step edge; C(y) the air concentration there
   (:func:`postproc.measure.air_concentration`), V(y) the velocity component along t;
-* Y90: the y at which C reaches 0.9 (first crossing upwards), V90 = V(Y90);
+* Y90: the y at which C reaches 0.9 (first crossing upwards), V90 = V(Y90); of a snapshot's
+  profile, or, as measured, of the time-mean profile over a window (:func:`mean_profile_y90`);
 * critical depth dc = (q^2/g)^(1/3) and velocity Vc = (g q)^(1/3) = q/dc;
 * discharge per unit width through a section: q = integral of (1 - C) u_n ds (u_n the velocity
   normal to the section), clear-water depth d = integral of (1 - C) ds, mean velocity q/d;
@@ -21,6 +22,7 @@ Definitions (method.md section 2-3; validation-data.md section 3):
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,6 +143,68 @@ def water_volume_between(snap: Snapshot, x0: float, x1: float) -> float:
     return float(particle_volume(snap)[sel].sum())
 
 
+@dataclass
+class SectionParticles:
+    """The water particles near a section line in one snapshot (:func:`section_particles`).
+
+    ``d`` is each particle's signed distance from the line, positive downstream; ``s`` its
+    coordinate along the line from the section's start; ``vol`` m/rho.
+    """
+
+    time: float
+    idp: np.ndarray
+    d: np.ndarray
+    s: np.ndarray
+    vol: np.ndarray
+
+
+def section_particles(snap: Snapshot, origin: tuple[float, float], along: np.ndarray,
+                      downstream: np.ndarray, band: float) -> SectionParticles:
+    """The water particles within ``band`` of a section line, for :func:`crossing_flux`.
+
+    ``origin`` (x, z) is the section's start, ``along`` the unit vector along it and
+    ``downstream`` the unit normal pointing downstream (x, z components). Water: the fluid
+    particles that are neither inlet/outlet buffer nor air.
+    """
+    water = type_mask(snap, set(TYPE_GROUPS["fluid"] - TYPE_GROUPS["buffer"]))
+    if snap.phase is not None:
+        water &= snap.phase == 0
+    rel = snap.pos[:, [0, 2]].astype(np.float64) - np.asarray(origin, dtype=np.float64)
+    d = rel @ np.asarray(downstream, dtype=np.float64)
+    keep = water & (np.abs(d) < band)
+    return SectionParticles(float(snap.time), snap.idp[keep].astype(np.int64), d[keep],
+                            (rel @ np.asarray(along, dtype=np.float64))[keep],
+                            particle_volume(snap)[keep])
+
+
+def crossing_flux(a: SectionParticles, b: SectionParticles, length: float) -> float:
+    """Mean discharge through a section between two snapshots, counted by particle.
+
+    The water volume (m/rho at the later snapshot) of the particles, matched by id, that went
+    from upstream (d < 0) to downstream (d >= 0) of the section line through the section,
+    0 <= s <= ``length`` at the point where the straight path between the two positions meets
+    the line, less the volume that went back, over the time between the snapshots
+    [m^2/s per unit width in 2-D]. This is DualSPHysics' FlowTool count, and unlike the
+    interpolated q = int (1 - C) u_n ds of one snapshot it integrates the flux over the whole
+    interval, jets and splashes included. It assumes that no particle both crosses and
+    leaves the domain (or moves by more than the band) within one interval.
+    """
+    dt = b.time - a.time
+    if not dt > 0:
+        return math.nan
+    _, ia, ib = np.intersect1d(a.idp, b.idp, assume_unique=True, return_indices=True)
+    da, db = a.d[ia], b.d[ib]
+    fwd = (da < 0.0) & (db >= 0.0)
+    back = (da >= 0.0) & (db < 0.0)
+    moved = fwd | back
+    w = np.zeros_like(da)
+    w[moved] = -da[moved] / (db[moved] - da[moved])  # where the path meets the line
+    s_cross = a.s[ia] + w * (b.s[ib] - a.s[ia])
+    on = (s_cross >= 0.0) & (s_cross <= length)
+    vol = b.vol[ib]
+    return float((vol[fwd & on].sum() - vol[back & on].sum()) / dt)
+
+
 def section_discharge(s: np.ndarray, c: np.ndarray, un: np.ndarray) -> tuple[float, float]:
     """Unit discharge q = int (1 - C) u_n ds and clear-water depth d = int (1 - C) ds.
 
@@ -225,6 +289,52 @@ def batch_mean_error(t: np.ndarray, x: np.ndarray, window: tuple[float, float],
     m = len(xs) // b
     means = xs[len(xs) - b * m:].reshape(b, m).mean(axis=1)
     return float(np.std(means, ddof=1) / math.sqrt(b)), b
+
+
+def mean_profile_y90(t: np.ndarray, y: np.ndarray, c: np.ndarray, v: np.ndarray,
+                     window: tuple[float, float], batches: int = BATCHES,
+                     level: float = 0.9) -> tuple[float, float, float, float, int]:
+    """Y90 and V90 of the time-mean profile over a window, with batch-means standard errors.
+
+    The measured Y90 is that of a time-averaged air concentration: a phase-detection probe
+    held at each y records the void fraction C(y) as the fraction of time it sits in air, and
+    Y90 is where that time-mean C reaches 0.90 (Chanson & Toombes 2002, *Can. J. Civ. Eng.*
+    29, 145-156; Chanson 2002, *The Hydraulics of Stepped Chutes and Spillways*, ch. 4):
+    ``Y90 = y90_v90(y, mean_t C(y, t))``, V90 the time-mean velocity there. The mean of the
+    snapshots' own Y90 is not the same quantity: a snapshot with air under a jet that leaves
+    the step edge has C >= 0.9 at the bed and so a Y90 at the bed, however thick the jet.
+
+    ``t`` (n,) are the snapshot times, ``y`` (m,) the profile abscissae, ``c`` and ``v``
+    (n, m) the snapshots' profiles (NaN velocities, dry samples, are left out of the mean).
+    The standard errors come from the Y90 and V90 of the mean profiles of ``b`` contiguous
+    batches of the window's snapshots (as :func:`batch_mean_error`): SE = s/sqrt(b).
+
+    Returns
+    -------
+    (Y90, V90, SE of Y90, SE of V90, b); NaN where C never reaches ``level``.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    c = np.asarray(c, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    eps = 1e-9 * max(1.0, float(np.abs(t).max()) if len(t) else 1.0)
+    idx = np.flatnonzero((t >= window[0] - eps) & (t <= window[1] + eps))
+    idx = idx[np.argsort(t[idx], kind="stable")]
+    if len(idx) == 0:
+        return math.nan, math.nan, math.nan, math.nan, 0
+
+    def of(sel: np.ndarray) -> tuple[float, float]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN (dry) velocity samples
+            return y90_v90(y, c[sel].mean(axis=0), np.nanmean(v[sel], axis=0), level)
+
+    y90, v90 = of(idx)
+    b = min(int(batches), len(idx) // 2)
+    if b < 2:
+        return y90, v90, math.nan, math.nan, max(b, 0)
+    m = len(idx) // b
+    per = np.array([of(part) for part in idx[len(idx) - b * m:].reshape(b, m)])
+    se = np.std(per, axis=0, ddof=1) / math.sqrt(b)
+    return y90, v90, float(se[0]), float(se[1]), b
 
 
 def steady_window(

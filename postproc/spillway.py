@@ -15,7 +15,8 @@ The geometry comes from a small JSON file (``measuretool OUTDIR -spillway FILE``
     }
 
 Section 2-2 starts at (x, zbed) on the chute bed and runs along the pseudo-bottom normal
-(``alpha_deg`` in section2 overrides the slope); h2 is the clear-water depth along it and v2 the
+(``alpha_deg`` in section2 overrides the slope; ``band``, default 1 m, is how far on either
+side of it particles are matched for q2p); h2 is the clear-water depth along it and v2 the
 mean velocity q2/h2. Section 1-1 is vertical; its surface level is zbed + clear-water depth.
 
 ``measuretool`` writes (``;``-separated, one header row):
@@ -23,13 +24,19 @@ mean velocity q2/h2. Section 1-1 is vertical; its surface level is zbed + clear-
 * ``PREFIX_Spillway.csv``: one row per snapshot: Part, Time [s], Y90_k, V90_k per step edge k
   (0 = first edge in the file), and with the sections q1, h1, v1, zs1, q2, h2, v2, E2, H1, E1,
   eta [%] and V12 [m^2], the water volume between sections 1-1 and 2-2 (particles, not
-  interpolated) (lengths m, velocities m/s, discharges m^2/s);
+  interpolated), and q2p, the discharge through section 2-2 counted by particle since the
+  snapshot before (:func:`postproc.hydraulics.crossing_flux`: the time integral of the flux,
+  where q2 is one snapshot's interpolated flux) (lengths m, velocities m/s, discharges
+  m^2/s);
 * ``PREFIX_SpillwaySummary.csv``: per quantity the mean, standard deviation and sample count
   over the steady window (t_start, t_end), the standard error of the mean by batch means
   (``sem``, over ``batches`` batches; :func:`postproc.hydraulics.batch_mean_error`), Y90/dc
   and V90/Vc in ``normalised``, plus
   ``dV12/dt`` (the storage rate: least-squares slope of V12 over the window, over q in
-  ``normalised``) and the q, dc and Vc used;
+  ``normalised``) and the q, dc and Vc used; ``Y90p_k`` and ``V90p_k`` are Y90 and V90 of
+  the time-mean profile of edge k over the window, the quantity a phase-detection probe
+  measures (:func:`postproc.hydraulics.mean_profile_y90`; ``std`` NaN, ``sem`` by batches),
+  where the ``Y90_k`` row is the mean of the snapshots' own Y90;
 * ``PREFIX_SpillwayProfiles.csv``: long table Part, Time, step, y [m], C [-], V [m/s].
 """
 
@@ -49,16 +56,20 @@ import pandas as pd
 from postproc.errors import MeasureError
 from postproc.hydraulics import (
     G,
+    SectionParticles,
     batch_mean_error,
     critical_depth,
     critical_velocity,
+    crossing_flux,
     dissipation_rate,
     energy_downstream,
     energy_upstream,
     line_points,
+    mean_profile_y90,
     profile,
     pseudo_bottom,
     section_discharge,
+    section_particles,
     steady_window,
     time_average,
     water_volume_between,
@@ -143,6 +154,8 @@ class SnapshotHydraulics:
     c: np.ndarray  #: (nsteps, ny)
     v: np.ndarray  #: (nsteps, ny)
     g: float = G  #: gravity magnitude of the run [m/s^2]
+    #: the water particles near section 2-2, for the discharge counted by particle
+    section2_particles: SectionParticles | None = None
 
 
 def measuring_lines(spec: SpillwaySpec) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -218,7 +231,21 @@ def analyse_snapshot(snap: Snapshot, spec: SpillwaySpec, part: int = 0) -> Snaps
         scalars["H1"] = e1 - (spec.crest_z - datum)
         scalars["E1"] = e1
         scalars["eta"] = dissipation_rate(e1, scalars["E2"])
-    return SnapshotHydraulics(snap.time, part, scalars, y, c_all, v_all, g)
+    crossing = None
+    if spec.section2 is not None:
+        alpha = section2_alpha(spec)
+        crossing = section_particles(
+            snap, (spec.section2["x"], spec.section2["zbed"]),
+            along=np.array([math.sin(alpha), math.cos(alpha)]),
+            downstream=np.array([math.cos(alpha), -math.sin(alpha)]),
+            band=spec.section2.get("band", SECTION2_BAND))
+    return SnapshotHydraulics(snap.time, part, scalars, y, c_all, v_all, g, crossing)
+
+
+#: half-width [m] of the band around section 2-2 whose particles are kept for the discharge
+#: counted by particle (``section2.band`` overrides it): more than the farthest a particle
+#: moves between two snapshots
+SECTION2_BAND = 1.0
 
 
 def _gravity(snap: Snapshot) -> float:
@@ -247,6 +274,15 @@ def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> Spi
     if not results:
         raise MeasureError("spillway: no snapshot analysed")
     rows = [{"Part": r.part, "Time [s]": r.time, **r.scalars} for r in results]
+    if spec.section2 is not None and all(r.section2_particles is not None for r in results):
+        # q2p: the discharge through section 2-2 counted by particle since the snapshot before
+        order = sorted(range(len(results)), key=lambda i: results[i].time)
+        for i in order:
+            rows[i]["q2p"] = math.nan
+        for prev, cur in zip(order[:-1], order[1:], strict=True):
+            rows[cur]["q2p"] = crossing_flux(results[prev].section2_particles,
+                                             results[cur].section2_particles,
+                                             spec.section2["length"])
     table = pd.DataFrame(rows)
     t = table["Time [s]"].to_numpy()
     if spec.steady is not None:
@@ -278,6 +314,20 @@ def analyse_series(results: list[SnapshotHydraulics], spec: SpillwaySpec) -> Spi
         elif col.startswith("V90_"):
             row.update(normalised=mean / vc, norm_std=std / vc, norm_by="Vc")
         summary_rows.append(row)
+    # Y90 and V90 of the time-mean profiles, as a probe measures them (mean_profile_y90)
+    t_snap = np.array([r.time for r in results])
+    y_prof = results[0].y
+    for k in range(results[0].c.shape[0]):
+        y90, v90, y90_se, v90_se, b = mean_profile_y90(
+            t_snap, y_prof, np.stack([r.c[k] for r in results]),
+            np.stack([r.v[k] for r in results]), window)
+        n_win = int(sel.sum())
+        summary_rows.append({"quantity": f"Y90p_{k}", "mean": y90, "std": math.nan, "n": n_win,
+                             "sem": y90_se, "batches": b, "normalised": y90 / dc,
+                             "norm_std": math.nan, "norm_by": "dc"})
+        summary_rows.append({"quantity": f"V90p_{k}", "mean": v90, "std": math.nan, "n": n_win,
+                             "sem": v90_se, "batches": b, "normalised": v90 / vc,
+                             "norm_std": math.nan, "norm_by": "Vc"})
     if "V12" in table and sel.sum() >= 2:
         # storage rate between the sections (least-squares slope of V12 over the window): the
         # flow is steady when it is small against q (q1 - q2 = dV12/dt)

@@ -31,15 +31,17 @@ from templates.study.runners import DEFAULT_COMMANDS, RunnerError, _stage, check
 TEMPLATE = "ucchute"
 CASE = "UQChute"
 #: default resolution and run length: over the window DEFAULT_WINDOW_START..DEFAULT_TMAX the
-#: flow is established (q2 0.91-0.94 q, storage 0.3-1.6 % of q); Y90 spans only 6.4 dp on steps 3-8
-#: here (8 dp needs dp ~ 0.0035-0.0043, 4.5-8x the cost: more than the 15 minutes a default
-#: run may take on 2 cores; docs/demo.md, measured)
-DEFAULT_DP = 0.007
-DEFAULT_TMAX = 5.0
+#: flow is established and resolved (2026-12-21: q2 0.98 q counted by particle, storage
+#: -0.9 % of q, Y90 of the time-mean profile 8.2-15 dp on steps 3-8; 8.6 min on 2 cores;
+#: docs/demo.md, measured). dp 0.007 m (5 min) meets the two discharge criteria but its Y90
+#: spans 7.3 dp at the thinnest step.
+DEFAULT_DP = 0.005
+DEFAULT_TMAX = 4.0
 DEFAULT_TOUT = 0.05
 #: start of the averaging window [s]: from here on the default run's flow is established
-#: (storage between the sections below 5 % of q; docs/demo.md, measured)
-DEFAULT_WINDOW_START = 3.0
+#: (q2 within 3 % of q and storage between the sections below 1 % of q from 2 s on at dp
+#: 0.005; docs/demo.md, measured)
+DEFAULT_WINDOW_START = 2.5
 #: shortest averaging window [s] the fixed start leaves; a shorter run uses the detection
 MIN_WINDOW = 0.5
 #: fraction of the run averaged when the steady-window detection finds no steady tail

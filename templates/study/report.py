@@ -15,10 +15,16 @@ Checks (validation-data.md section 3):
   fall from the critical head over the crest), :func:`energy_bound`.
 
 Whether the run resolves an established flow (issue 16; :func:`flow_criteria`): over the
-averaging window the discharge at the chute foot q2 is within :data:`Q2_TOLERANCE` of the
-imposed q, the water stored between sections 1-1 and 2-2 changes by less than
+averaging window the discharge at the chute foot q2 (counted by particle through section 2-2,
+``q2p`` of measuretool, where the table has it) is within :data:`Q2_TOLERANCE` of the imposed
+q, the water stored between sections 1-1 and 2-2 changes by less than
 :data:`STORAGE_TOLERANCE` q (mass balance q1 - q2 = dV12/dt), and Y90 on steps 3-8 spans at
 least :data:`MIN_Y90_DP` particle spacings.
+
+Y90 and V90 are those of the time-mean profile over the window, the quantity the UQ
+measurements give (a phase-detection probe time-averages the void fraction at each y;
+:func:`postproc.hydraulics.mean_profile_y90`); the mean of the snapshots' own Y90 and V90 is
+reported beside them.
 """
 
 from __future__ import annotations
@@ -35,7 +41,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from postproc.hydraulics import G, critical_depth, critical_velocity, y90_v90
+from postproc.hydraulics import (
+    G,
+    critical_depth,
+    critical_velocity,
+    mean_profile_y90,
+    y90_v90,
+)
 from xmlcase.fileio import atomic_write_text
 
 #: the step edges compared in the UQ validation (method.md section 2), numbered from the crest
@@ -61,6 +73,10 @@ class FlowCriteria:
     q2_over_q: float
     storage_over_q: float
     min_y90_dp: float
+    #: the window mean of the snapshots' interpolated q2 over q (shown, not tested)
+    q2_interpolated_over_q: float = math.nan
+    #: the smallest window mean of the snapshots' own Y90 over dp (shown, not tested)
+    min_y90_snapshots_dp: float = math.nan
 
     @property
     def q2_ok(self) -> bool:
@@ -83,17 +99,27 @@ def flow_criteria(summary: pd.DataFrame, steps: pd.DataFrame, q: float, dp: floa
                   ) -> FlowCriteria:
     """q2/q and (dV12/dt)/q over the window, and the smallest Y90/dp on the step table's steps.
 
-    ``summary`` is ``PREFIX_SpillwaySummary.csv`` (``q2`` and ``dV12/dt`` rows; NaN where
-    measuretool wrote none), ``steps`` the :func:`step_table`.
+    ``summary`` is ``PREFIX_SpillwaySummary.csv`` (``q2p``, or in older tables ``q2``, and
+    ``dV12/dt`` rows; NaN where measuretool wrote none), ``steps`` the :func:`step_table`: its
+    ``Y90 [m]``, the Y90 of the time-mean profile (as measured), is tested; the snapshots'
+    mean Y90 and interpolated q2 are carried along for the report where the tables have them.
     """
     by = summary.set_index("quantity")
 
     def mean(name: str) -> float:
         return float(by.loc[name, "mean"]) if name in by.index else math.nan
 
-    y90 = steps["Y90 [m]"].to_numpy(dtype=np.float64)
-    return FlowCriteria(q2_over_q=mean("q2") / q, storage_over_q=mean("dV12/dt") / q,
-                        min_y90_dp=float(np.min(y90)) / dp if len(y90) else math.nan)
+    def smallest(col: str) -> float:
+        if col not in steps or not len(steps):
+            return math.nan
+        return float(np.min(steps[col].to_numpy(dtype=np.float64))) / dp
+
+    # q2p, counted by particle through section 2-2 over the window, where measuretool has it
+    q2 = mean("q2p") if "q2p" in by.index else mean("q2")
+    return FlowCriteria(q2_over_q=q2 / q, storage_over_q=mean("dV12/dt") / q,
+                        q2_interpolated_over_q=mean("q2") / q,
+                        min_y90_dp=smallest("Y90 [m]"),
+                        min_y90_snapshots_dp=smallest("Y90 snapshots [m]"))
 
 
 class ReportError(RuntimeError):
@@ -207,37 +233,66 @@ def profile_shape(y: np.ndarray, c: np.ndarray, v: np.ndarray, y90: float, v90: 
     return c_mean, n, q90
 
 
+def profile_arrays(profiles: pd.DataFrame, k: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step edge ``k``'s profiles of ``PREFIX_SpillwayProfiles.csv`` as arrays.
+
+    Returns the snapshot times (n,), the profile abscissae y (m,) and C, V (n, m), in time
+    order (NaN where a snapshot lacks a sample).
+    """
+    grp = profiles[profiles["step"] == k]
+    c = grp.pivot_table(index="Time [s]", columns="y [m]", values="C [-]", aggfunc="mean",
+                        dropna=False).sort_index()
+    v = grp.pivot_table(index="Time [s]", columns="y [m]", values="V [m/s]", aggfunc="mean",
+                        dropna=False).reindex(index=c.index, columns=c.columns)
+    return (c.index.to_numpy(dtype=np.float64), c.columns.to_numpy(dtype=np.float64),
+            c.to_numpy(dtype=np.float64), v.to_numpy(dtype=np.float64))
+
+
 def step_table(summary: pd.DataFrame, means: dict[int, pd.DataFrame], q: float, step_h: float,
-               steps: Sequence[int] = VALIDATION_STEPS, g: float = G) -> pd.DataFrame:
+               steps: Sequence[int] = VALIDATION_STEPS, g: float = G, *,
+               profiles: pd.DataFrame | None = None,
+               window: tuple[float, float] | None = None) -> pd.DataFrame:
     """Per step edge (numbered from the crest, 1 = first): Y90/dc, V90/Vc and the checks.
 
-    ``summary`` is ``PREFIX_SpillwaySummary.csv`` (time means and standard deviations of
-    ``Y90_k``, ``V90_k``, k = step - 1); ``means`` from :func:`mean_profiles`.
+    Y90 and V90 are those of the time-mean profile (``means`` from :func:`mean_profiles`),
+    as a phase-detection probe measures them (:func:`postproc.hydraulics.mean_profile_y90`);
+    with ``profiles`` (``PREFIX_SpillwayProfiles.csv``) and ``window`` also their standard
+    errors by batch means. Beside them, the ``... snapshots`` columns hold the window mean and
+    standard deviation of the snapshots' own Y90 and V90 (``Y90_k``, ``V90_k`` of
+    ``summary``, ``PREFIX_SpillwaySummary.csv``, k = step - 1). The continuity and energy
+    checks use the time-mean profile's Y90, V90, N and Cmean.
     """
     dc, vc = critical_depth(q, g), critical_velocity(q, g)
     by = summary.set_index("quantity")
+
+    def stat(name: str, col: str) -> float:
+        return float(by.loc[name, col]) if name in by.index else math.nan
+
     rows = []
     for step in steps:
         k = step - 1
-        y90 = float(by.loc[f"Y90_{k}", "mean"]) if f"Y90_{k}" in by.index else math.nan
-        v90 = float(by.loc[f"V90_{k}", "mean"]) if f"V90_{k}" in by.index else math.nan
-        y90s = float(by.loc[f"Y90_{k}", "std"]) if f"Y90_{k}" in by.index else math.nan
-        v90s = float(by.loc[f"V90_{k}", "std"]) if f"V90_{k}" in by.index else math.nan
+        y90s, v90s = stat(f"Y90_{k}", "mean"), stat(f"V90_{k}", "mean")
         prof = means.get(k)
+        y90 = v90 = c_mean = n = q90 = y90_se = v90_se = math.nan
         if prof is not None:
-            # the shape of the time-mean profile, at its own Y90 and V90
-            y90m, v90m = y90_v90(prof["y"].to_numpy(), prof["C"].to_numpy(),
-                                 prof["V"].to_numpy())
+            y90, v90 = y90_v90(prof["y"].to_numpy(), prof["C"].to_numpy(),
+                               prof["V"].to_numpy())
             c_mean, n, q90 = profile_shape(prof["y"].to_numpy(), prof["C"].to_numpy(),
-                                           prof["V"].to_numpy(), y90m, v90m)
-        else:
-            c_mean = n = q90 = math.nan
+                                           prof["V"].to_numpy(), y90, v90)
+            if profiles is not None and window is not None:
+                _, _, y90_se, v90_se, _ = mean_profile_y90(*profile_arrays(profiles, k),
+                                                           window)
         product = (y90 / dc) * (v90 / vc)
         model = continuity_product(n, c_mean) if math.isfinite(n) else math.nan
         bound = energy_bound(step, step_h, dc)
         rows.append({
-            "step": step, "Y90 [m]": y90, "Y90 std [m]": y90s, "Y90/dc": y90 / dc,
-            "V90 [m/s]": v90, "V90 std [m/s]": v90s, "V90/Vc": v90 / vc,
+            "step": step, "Y90 [m]": y90, "Y90 sem [m]": y90_se, "Y90/dc": y90 / dc,
+            "V90 [m/s]": v90, "V90 sem [m/s]": v90_se, "V90/Vc": v90 / vc,
+            "Y90 snapshots [m]": y90s, "Y90 snapshots std [m]": stat(f"Y90_{k}", "std"),
+            "Y90/dc snapshots": y90s / dc,
+            "V90 snapshots [m/s]": v90s, "V90 snapshots std [m/s]": stat(f"V90_{k}", "std"),
+            "V90/Vc snapshots": v90s / vc,
             "Cmean": c_mean, "N": n, "q90/q": q90 / q,
             "(Y90/dc)(V90/Vc)": product, "(N+1)/(N(1-Cmean))": model,
             "continuity ok": bool(math.isfinite(product) and product > 1.0),
@@ -321,18 +376,26 @@ def _save(fig, path: str | os.PathLike) -> Path:
 
 
 def steps_png(path: str | os.PathLike, steps: pd.DataFrame) -> Path:
-    """Y90/dc and V90/Vc per step edge (time mean +- std), with the energy bound of V90/Vc."""
+    """Y90/dc and V90/Vc per step edge, with the energy bound of V90/Vc.
+
+    Filled: of the time-mean profile (+- 2 standard errors); open: the mean of the snapshots'
+    own values (+- their standard deviation).
+    """
     plt = _pyplot()
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 4))
-    dc_std = steps["Y90 std [m]"] / steps["Y90 [m]"] * steps["Y90/dc"]
-    vc_std = steps["V90 std [m/s]"] / steps["V90 [m/s]"] * steps["V90/Vc"]
-    ax1.errorbar(steps["step"], steps["Y90/dc"], yerr=dc_std, fmt="o-", capsize=3,
-                 label="stepsph")
+    for ax, name, unit, ref in ((ax1, "Y90", "[m]", "dc"), (ax2, "V90", "[m/s]", "Vc")):
+        scale = steps[f"{name}/{ref}"] / steps[f"{name} {unit}"]
+        ax.errorbar(steps["step"], steps[f"{name}/{ref}"],
+                    yerr=2.0 * steps[f"{name} sem {unit}"] * scale, fmt="o-", capsize=3,
+                    label="time-mean profile")
+        snap_scale = steps[f"{name}/{ref} snapshots"] / steps[f"{name} snapshots {unit}"]
+        ax.errorbar(steps["step"], steps[f"{name}/{ref} snapshots"],
+                    yerr=steps[f"{name} snapshots std {unit}"] * snap_scale, fmt="o--",
+                    mfc="none", capsize=3, label="mean of the snapshots")
     ax1.set_xlabel("step edge")
     ax1.set_ylabel("Y90 / dc")
-    ax2.errorbar(steps["step"], steps["V90/Vc"], yerr=vc_std, fmt="o-", capsize=3,
-                 label="stepsph")
+    ax1.legend(fontsize="small")
     ax2.plot(steps["step"], steps["energy bound"], "k--", label="frictionless bound")
     ax2.set_xlabel("step edge")
     ax2.set_ylabel("V90 / Vc")
@@ -358,7 +421,7 @@ def series_png(path: str | os.PathLike, table: pd.DataFrame, window: tuple[float
         col = f"Y90_{s - 1}"
         if col in table:
             ax2.plot(t, table[col], label=f"step {s}")
-    ax2.set_ylabel("Y90 [m]")
+    ax2.set_ylabel("snapshot Y90 [m]")
     ax2.set_xlabel("t [s]")
     ax2.legend(fontsize="small", ncol=3)
     for ax in (ax1, ax2):
@@ -444,7 +507,8 @@ def markdown(*, steps: pd.DataFrame, regime: FlowRegime, q: float, step_h: float
     for name, sec in timings.items():
         lines.append(f"| {name} | {_f(sec, '.1f')} s |")
     lines.append(f"| averaging window | {_f(window[0], 'g')} to {_f(window[1], 'g')} s |")
-    for key, where in (("q1", "section 1-1, reservoir"), ("q2", "section 2-2, chute foot")):
+    for key, where in (("q1", "section 1-1, reservoir"), ("q2", "section 2-2, chute foot"),
+                       ("q2p", "section 2-2, counted by particle between snapshots")):
         if key in discharges:
             mean, std = discharges[key]
             lines.append(f"| discharge {key} ({where}) | {_f(mean, '.4f')} +- {_f(std, '.4f')} "
@@ -460,14 +524,22 @@ def markdown(*, steps: pd.DataFrame, regime: FlowRegime, q: float, step_h: float
               f"**{'skimming' if regime.ohtsu_skimming else 'nappe/transition'}**. "
               f"Regime: {regime.verdict}.", ""]
     lines += ["## Y90/dc and V90/Vc on steps 3-8", "",
-              "Time means over the averaging window (+- standard deviation of the snapshots); "
-              "step edges numbered from the crest; Y90 normal to the pseudo-bottom where the air "
-              "concentration reaches 0.9, V90 the velocity there.", "",
-              "| step | Y90/dc | V90/Vc |", "|---|---|---|"]
+              "Step edges numbered from the crest. Y90 is the depth normal to the "
+              "pseudo-bottom where the time-mean air concentration over the averaging window "
+              "reaches 0.9, V90 the time-mean velocity there, as a phase-detection probe "
+              "measures them (Chanson & Toombes 2002); +- the standard error by batch means. "
+              "Beside them, the window mean (+- standard deviation) of each snapshot's own Y90 "
+              "and V90: lower where the flow leaves the edge as a jet with air under it (such a "
+              "snapshot has C >= 0.9 at the bed and so its Y90 there).", "",
+              "| step | Y90/dc | V90/Vc | Y90/dc, snapshots | V90/Vc, snapshots |",
+              "|---|---|---|---|---|"]
     for _, row in steps.iterrows():
         lines.append(f"| {row['step']} | {_f(row['Y90/dc'])} +- "
-                     f"{_f(row['Y90 std [m]'] / dc)} | {_f(row['V90/Vc'])} +- "
-                     f"{_f(row['V90 std [m/s]'] / vc)} |")
+                     f"{_f(row['Y90 sem [m]'] / dc)} | {_f(row['V90/Vc'])} +- "
+                     f"{_f(row['V90 sem [m/s]'] / vc)} | {_f(row['Y90/dc snapshots'])} +- "
+                     f"{_f(row['Y90 snapshots std [m]'] / dc)} | "
+                     f"{_f(row['V90/Vc snapshots'])} +- "
+                     f"{_f(row['V90 snapshots std [m/s]'] / vc)} |")
     lines += ["", "Published comparison: the reference material of this project "
               "(validation-data.md) does not give the UQ measured Y90/dc and V90/Vc per step, "
               "only the seed study's mean relative errors against them on steps 3-8: "
@@ -510,13 +582,15 @@ def flow_criteria_text(c: FlowCriteria) -> list[str]:
 
     return ["", "## Established and resolved flow", "",
             "| criterion | measured | holds |", "|---|---|---|",
-            f"| q2 within {Q2_TOLERANCE:.0%} of q (window mean) | q2/q = {_f(c.q2_over_q)} | "
-            f"{verdict(c.q2_ok, c.q2_over_q)} |",
+            f"| q2 within {Q2_TOLERANCE:.0%} of q (counted by particle through section 2-2 "
+            f"over the window) | q2/q = {_f(c.q2_over_q)} (interpolated, mean of the "
+            f"snapshots: {_f(c.q2_interpolated_over_q)}) | {verdict(c.q2_ok, c.q2_over_q)} |",
             f"| storage between sections 1-1 and 2-2 steady: abs(dV12/dt) <= "
             f"{STORAGE_TOLERANCE:.0%} q | (dV12/dt)/q = {_f(c.storage_over_q)} | "
             f"{verdict(c.storage_ok, c.storage_over_q)} |",
-            f"| Y90 on steps 3-8 spans >= {MIN_Y90_DP:g} dp | smallest Y90/dp = "
-            f"{_f(c.min_y90_dp, '.1f')} | {verdict(c.y90_ok, c.min_y90_dp)} |", "",
+            f"| Y90 on steps 3-8 spans >= {MIN_Y90_DP:g} dp (Y90 of the time-mean profile) | "
+            f"smallest Y90/dp = {_f(c.min_y90_dp, '.1f')} (mean of the snapshots' Y90: "
+            f"{_f(c.min_y90_snapshots_dp, '.1f')}) | {verdict(c.y90_ok, c.min_y90_dp)} |", "",
             "The run resolves an established flow: " + ("**yes**." if c.all_ok else
             "**no** (see the rows above: run longer with --tmax, or finer with --dp)."), ""]
 
@@ -540,8 +614,8 @@ def _step_geometry(spillway: dict[str, Any]) -> tuple[float, float]:
 
 def _discharges(summary: pd.DataFrame) -> dict[str, tuple[float, float]]:
     by = summary.set_index("quantity")
-    return {k: (float(by.loc[k, "mean"]), float(by.loc[k, "std"])) for k in ("q1", "q2")
-            if k in by.index}
+    return {k: (float(by.loc[k, "mean"]), float(by.loc[k, "std"]))
+            for k in ("q1", "q2", "q2p") if k in by.index}
 
 
 def write_demo_report(rep_dir: str | os.PathLike, spillway_json: str | os.PathLike,
@@ -571,7 +645,8 @@ def write_demo_report(rep_dir: str | os.PathLike, spillway_json: str | os.PathLi
         raise ReportError(f"{measure_prefix}_SpillwaySummary.csv: no averaging window")
     window = (float(summ["t_start [s]"].iloc[0]), float(summ["t_end [s]"].iloc[0]))
     means = mean_profiles(inputs.profiles, window)
-    table = step_table(summ, means, q, step_h, steps, g)
+    table = step_table(summ, means, q, step_h, steps, g, profiles=inputs.profiles,
+                       window=window)
     regime = flow_regime(q, step_h, step_l, g)
 
     rep = Path(rep_dir)

@@ -1,5 +1,6 @@
 """Spillway hydraulics: dc/Vc, Y90/V90, discharge, energies, eta, steady windows."""
 
+import copy
 import json
 import math
 
@@ -11,12 +12,15 @@ from postproc.errors import MeasureError
 from postproc.hydraulics import (
     critical_depth,
     critical_velocity,
+    crossing_flux,
     dissipation_rate,
     energy_downstream,
     energy_upstream,
     line_points,
+    mean_profile_y90,
     profile,
     section_discharge,
+    section_particles,
     steady_window,
     time_average,
     y90_v90,
@@ -130,6 +134,74 @@ def test_spillway_sections_on_inclined_uniform_flow(tmp_path):
     row = out.summary.set_index("quantity").loc["Y90_0"]
     assert row["normalised"] == pytest.approx(s["Y90_0"] / critical_depth(0.12))
     assert row["std"] == pytest.approx(0.0, abs=1e-12)
+    # the same layer 0.01 s later, moved by 4 dp down the slope (ids kept): 4 columns of
+    # particles crossed section 2-2, q2p = 4 dp d / 0.01 s = U d exactly
+    moved = copy.deepcopy(snap)
+    fluid = moved.ptype == 1
+    moved.pos[fluid, 0] += speed * 0.01 * t[0]
+    moved.pos[fluid, 2] += speed * 0.01 * t[1]
+    moved.time = 0.01
+    flow = analyse_series([res, analyse_snapshot(moved, spec, part=1)],
+                          SpillwaySpec(**{**spec.__dict__, "steady": (0.0, 0.01)}))
+    assert math.isnan(flow.table["q2p"].iloc[0])
+    assert flow.table["q2p"].iloc[1] == pytest.approx(depth * speed, rel=1e-9)
+    # a steady layer: the time-mean profile's Y90 is the snapshots' Y90
+    prow = out.summary.set_index("quantity").loc["Y90p_0"]
+    assert prow["mean"] == pytest.approx(s["Y90_0"], rel=1e-12)
+    assert out.summary.set_index("quantity").loc["V90p_0", "mean"] == pytest.approx(
+        s["V90_0"], rel=1e-12)
+
+
+def _layer_profile(y, bottom, top, speed):
+    """A sharp water layer between ``bottom`` and ``top`` (C 0 inside, 1 outside)."""
+    c = np.where((y >= bottom) & (y < top), 0.0, 1.0)
+    return c, np.where(c < 1.0, speed, np.nan)
+
+
+def test_mean_profile_y90_is_the_probes_y90_not_the_snapshots_mean():
+    """Y90 as a phase-detection probe measures it: where the time-mean C reaches 0.9.
+
+    Chanson & Toombes (2002) time-average the void fraction at each y. Half the snapshots carry
+    a layer on the bed up to 0.04 m; the other half a jet between 0.02 and 0.06 m with air
+    under it, whose snapshot Y90 is at the bed (C = 1 there). The time-mean C is 0.5 over
+    0-0.02 m, 0 over 0.02-0.04 m, 0.5 over 0.04-0.06 m and 1 above, so its Y90 is at 0.06 m,
+    the top of the jet, while the snapshots' Y90 average to 0.02 m.
+    """
+    y = np.round(np.arange(0.0, 0.1, 0.001), 6)
+    t = np.arange(16) * 0.1
+    c = np.empty((16, len(y)))
+    v = np.empty((16, len(y)))
+    for i in range(16):
+        c[i], v[i] = (_layer_profile(y, 0.0, 0.04, 2.0) if i % 2 == 0
+                      else _layer_profile(y, 0.02, 0.06, 3.0))
+    snap_y90 = [y90_v90(y, c[i])[0] for i in range(16)]
+    assert np.mean(snap_y90) == pytest.approx(0.02, abs=1e-3)
+    y90, v90, y90_se, v90_se, b = mean_profile_y90(t, y, c, v, (0.0, 1.5))
+    assert 0.059 <= y90 <= 0.061
+    assert v90 == pytest.approx(3.0)  # only the jet is there
+    # every batch holds both states alike: no spread between batch means
+    assert b == 8
+    assert y90_se == pytest.approx(0.0, abs=1e-12)
+    assert v90_se == pytest.approx(0.0, abs=1e-12)
+
+
+def test_mean_profile_y90_standard_error_by_batches():
+    """Batches of a drifting layer depth: SE = std of the batch Y90s / sqrt(b)."""
+    y = np.round(np.arange(0.0, 0.1, 0.0005), 6)
+    t = np.arange(16) * 0.1
+    depths = 0.03 + 0.001 * np.arange(16)
+    c = np.stack([_layer_profile(y, 0.0, d, 1.0)[0] for d in depths])
+    v = np.stack([_layer_profile(y, 0.0, d, 1.0)[1] for d in depths])
+    y90, _, se, _, b = mean_profile_y90(t, y, c, v, (0.0, 1.5), batches=4)
+    # 4 batches of 4 layers: a batch's mean C is the share of its layers whose top lies
+    # below y, so it crosses 0.9 between 0.75 and 1, at the top of the batch's deepest layer
+    per = np.array([y90_v90(y, c[4 * j:4 * j + 4].mean(axis=0))[0] for j in range(4)])
+    assert b == 4
+    assert se == pytest.approx(np.std(per, ddof=1) / 2.0, rel=1e-12)
+    assert se > 0
+    assert y90 == pytest.approx(y90_v90(y, c.mean(axis=0))[0])
+    # outside any snapshot: nothing measured
+    assert math.isnan(mean_profile_y90(t, y, c, v, (5.0, 6.0))[0])
 
 
 def test_two_phase_air_concentration():
@@ -212,3 +284,45 @@ def test_water_volume_between_sections_and_storage_rate(tmp_path):
     row = out.summary.set_index("quantity").loc["dV12/dt"]
     assert row["mean"] == pytest.approx(depth * 0.1, rel=1e-9)
     assert row["normalised"] == pytest.approx(depth * 0.1 / 0.05, rel=1e-9)
+
+
+def _moving_layer(dp, depth, shift, time, extra=None):
+    """A water layer 0 < x < 1 m, 0 < z < depth, moved by ``shift`` in x (ids kept)."""
+    pos = lattice(dp, (0.0, 0.0, 0.0), (1.0, 0.0, depth))
+    pos[:, 0] += shift
+    if extra is not None:
+        pos = np.concatenate([pos, extra])
+    return make_snapshot(pos, dp, 2, time=time)
+
+
+def test_crossing_flux_counts_a_uniform_layer():
+    """A layer of depth d moving at U through a vertical section carries q = U d.
+
+    Between snapshots 0.1 s apart the layer moves 5 dp, so 5 columns of particles (m/rho =
+    dp^2 each) cross the section at x = 0.5 m: 5 dp d / 0.1 s = U d exactly.
+    """
+    dp, depth, speed, dt = 0.01, 0.1, 0.5, 0.1
+    kw = dict(origin=(0.5, 0.0), along=np.array([0.0, 1.0]), downstream=np.array([1.0, 0.0]),
+              band=0.3)
+    a = section_particles(_moving_layer(dp, depth, 0.0, 0.0), **kw)
+    b = section_particles(_moving_layer(dp, depth, speed * dt, dt), **kw)
+    assert crossing_flux(a, b, length=0.2) == pytest.approx(speed * depth, rel=1e-12)
+    assert math.isnan(crossing_flux(b, a, length=0.2))  # snapshots out of time order
+    # the same motion backwards: the flux changes sign
+    back = section_particles(_moving_layer(dp, depth, 0.0, 2 * dt), **kw)
+    assert crossing_flux(b, back, length=0.2) == pytest.approx(-speed * depth, rel=1e-12)
+    # a section shorter than the layer's depth counts only its own part of the flux
+    assert crossing_flux(a, b, length=0.05) == pytest.approx(speed * 0.05, rel=1e-12)
+
+
+def test_crossing_flux_leaves_out_what_passes_beside_the_section():
+    """Splash crossing the section's line above its end is not flux through the section."""
+    dp, dt = 0.01, 0.1
+    kw = dict(origin=(0.5, 0.0), along=np.array([0.0, 1.0]), downstream=np.array([1.0, 0.0]),
+              band=0.3)
+    drop_a = np.array([[0.45, 0.0, 0.5]])  # above the 0.2 m section
+    drop_b = np.array([[0.55, 0.0, 0.5]])
+    a = section_particles(_moving_layer(dp, 0.1, 0.0, 0.0, drop_a), **kw)
+    b = section_particles(_moving_layer(dp, 0.1, 0.0, dt, drop_b), **kw)
+    assert crossing_flux(a, b, length=0.2) == pytest.approx(0.0)
+    assert crossing_flux(a, b, length=0.6) == pytest.approx(dp * dp / dt)

@@ -145,7 +145,8 @@ def test_step_table_flags_violations(tmp_path):
     # bound (3.40 .. 5.09); a too thin and slow one breaks continuity (product < 1)
     y90s = [0.01] * 10
     _, summary, prof = _stand_in(tmp_path, y90s, [6.0] * 10, [0.1] * 10)
-    summary.loc[summary["quantity"] == "V90_4", "mean"] = 0.5  # step 5: slow
+    v90 = Q22 * 7.0 / (6.0 * 0.9 * 0.01)  # the stand-in's V90 (_power_law_profile)
+    prof.loc[prof["step"] == 4, "V [m/s]"] *= 0.5 / v90  # step 5: slow, V90 0.5 m/s
     tab = step_table(summary, mean_profiles(prof, (1.0, 2.0)), Q22, STEP_H)
     assert not tab.set_index("step").loc[3, "energy ok"]
     assert not tab.set_index("step").loc[5, "continuity ok"]
@@ -167,16 +168,46 @@ def test_write_demo_report_stand_in(tmp_path):
                    "does not give the UQ measured", "(N+1)/(N(1-Cmean))",
                    "averaging window | 1 to 2 s", "Continuity check passed on 6 of 6",
                    "energy bound on 6 of 6", "(100 % of the imposed q)",
-                   "q2/q = 1.000 | **yes**", "(dV12/dt)/q = n/a | not measured",
-                   "smallest Y90/dp = 1.7 | **NO**",
+                   "q2/q = 1.000 (interpolated, mean of the snapshots: 1.000) | **yes**",
+                   "(dV12/dt)/q = n/a | not measured",
+                   "smallest Y90/dp = 1.7 (mean of the snapshots' Y90: 1.7) | **NO**",
+                   "time-mean air concentration over the averaging window",
                    "The run resolves an established flow: **no**"):
         assert needle in text, needle
     steps = pd.read_csv(tmp_path / "report" / "steps.csv", sep=";")
     assert list(steps["step"]) == [3, 4, 5, 6, 7, 8]
     assert steps["Y90 [m]"].to_numpy() == pytest.approx([0.034, 0.036, 0.038, 0.040, 0.042,
                                                          0.044])
+    # steady stand-in profiles: the time-mean profile and the snapshots agree, without spread
+    assert steps["Y90 snapshots [m]"].to_numpy() == pytest.approx(steps["Y90 [m]"].to_numpy())
+    assert steps["Y90 sem [m]"].to_numpy() == pytest.approx(0.0, abs=1e-12)
     for name in ("profiles.png", "steps.png", "series.png", "UQChute_SpillwaySummary.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0, name
+
+
+def test_step_table_takes_the_time_mean_profiles_y90(tmp_path):
+    """Y90 of the time-mean C (a probe's, Chanson & Toombes 2002), not the snapshots' mean.
+
+    Every other snapshot of step 3 carries its layer detached as a jet (the same 0.04 m of
+    water lifted by 0.02 m, air under it): that snapshot's own Y90 is at the bed, while the
+    time-mean C reaches 0.9 at the jet's top, 0.06 m. The criterion of 8 dp (dp 0.004) holds:
+    the smallest profile Y90 is 10 dp (the other steps' 0.04 m), the snapshots' mean is 5 dp.
+    """
+    _, summary, prof = _stand_in(tmp_path, [0.04] * 10, [6.0] * 10, [0.0] * 10)
+    y = prof["y [m]"].to_numpy()
+    odd = (prof["step"] == 2) & (prof["Part"] % 2 == 1)
+    prof.loc[odd, "C [-]"] = np.where((y[odd] >= 0.02) & (y[odd] < 0.06), 0.0, 1.0)
+    window = (1.0, 2.0)
+    # the summary as measuretool would write it: the snapshots' Y90 of step 3 averages 0.02 m
+    summary.loc[summary["quantity"] == "Y90_2", "mean"] = 0.02
+    tab = step_table(summary, mean_profiles(prof, window), Q22, STEP_H, profiles=prof,
+                     window=window).set_index("step")
+    assert 0.0595 <= tab.loc[3, "Y90 [m]"] <= 0.0605
+    assert tab.loc[3, "Y90 snapshots [m]"] == pytest.approx(0.02)
+    c = flow_criteria(pd.DataFrame({"quantity": ["q2", "dV12/dt"], "mean": [Q22, 0.0]}),
+                      tab.reset_index(), Q22, 0.004)
+    assert c.y90_ok and c.min_y90_dp == pytest.approx(10.0)
+    assert c.min_y90_snapshots_dp == pytest.approx(5.0)
 
 
 @pytest.mark.parametrize("q2, rate, y90, ok", [
