@@ -32,9 +32,9 @@ TEMPLATE = "ucchute"
 CASE = "UQChute"
 #: default resolution and run length: over the window DEFAULT_WINDOW_START..DEFAULT_TMAX the
 #: flow is established and resolved (2026-12-21: q2 0.98 q counted by particle, storage
-#: -0.9 % of q, Y90 of the time-mean profile 8.2-15 dp on steps 3-8; 8.6 min on 2 cores;
-#: docs/demo.md, measured). dp 0.007 m (5 min) meets the two discharge criteria but its Y90
-#: spans 7.3 dp at the thinnest step.
+#: -0.9 % of q, Y90 of the time-mean profile 8.2-15 dp on steps 3-8; 8.9 min on 2 cores from
+#: a fresh clone; docs/demo.md, measured). dp 0.007 m (5 min) meets the two discharge
+#: criteria but its Y90 spans 7.3 dp at the thinnest step.
 DEFAULT_DP = 0.005
 DEFAULT_TMAX = 4.0
 DEFAULT_TOUT = 0.05
