@@ -130,6 +130,46 @@ def test_spillway_command_on_uniform_layer(tmp_path):
     assert set(prof["step"]) == {0, 1}
 
 
+def test_spillway_command_counts_the_discharge_by_particle(tmp_path):
+    """measuretool -spillway: q2p counted by particle and the time-mean profile's Y90.
+
+    A layer 0.1 m deep moving at 0.5 m/s: between snapshots 0.1 s apart every particle moves
+    0.05 m (10 lattice columns) and the layer is drawn again on the same lattice, those that
+    leave at x = 0.6 m coming back at x = 0 with their ids (outside section 2-2's band of
+    0.2 m, so they are not matched). 10 columns of dp^2 cross x = 0.5 m per interval:
+    q2p = 10 x 0.005 m x 0.1 m / 0.1 s = 0.05 m^2/s = U d, as the interpolated q2.
+    """
+    dp = 0.005
+    base = lattice(dp, (0.0, 0.0, 0.0), (0.6, 0.0, 0.1))
+    wall = lattice(dp, (0.0, 0.0, -0.015), (0.6, 0.0, 0.0))
+    snaps = []
+    for k in range(6):
+        pos = base.copy()
+        pos[:, 0] = np.mod(pos[:, 0] + 0.05 * k, 0.6)
+        snaps.append(make_snapshot(pos, dp, 2, vel=(0.5, 0, 0), bound_pos=wall, time=0.1 * k,
+                                   part=k, domain=((-0.1, 0.0, -0.1), (0.7, 0.0, 0.4))))
+    run = write_series(tmp_path / "run", snaps)
+    spec = tmp_path / "spill.json"
+    spec.write_text(json.dumps({
+        "edges": [[0.2, 0.0], [0.4, 0.0]], "ymax": 0.15, "dy": 0.001,
+        "section2": {"x": 0.5, "zbed": 0.0, "length": 0.15, "band": 0.2},
+    }))
+    prefix = tmp_path / "S"
+    assert main([str(run), "-spillway", str(spec), "-savecsv", str(prefix), "-steady:0:0.5",
+                 "-quiet"]) == 0
+    table = pd.read_csv(f"{prefix}_Spillway.csv", sep=";")
+    assert np.isnan(table["q2p"].iloc[0])
+    # exact but for the snapshots' float32 masses (m/rho = dp^2 to 1.5e-8)
+    assert table["q2p"].iloc[1:].to_numpy() == pytest.approx(0.05, rel=1e-7)
+    assert table["q2"].to_numpy() == pytest.approx(0.05, rel=0.01)
+    summary = pd.read_csv(f"{prefix}_SpillwaySummary.csv", sep=";").set_index("quantity")
+    assert summary.loc["q2p", "mean"] == pytest.approx(0.05, rel=1e-7)
+    # the same layer in every snapshot: the time-mean profile's Y90 is each snapshot's
+    assert summary.loc["Y90p_0", "mean"] == pytest.approx(summary.loc["Y90_0", "mean"],
+                                                          rel=1e-9)
+    assert summary.loc["Y90p_0", "sem"] == pytest.approx(0.0, abs=1e-12)
+
+
 @pytest.mark.parametrize(
     "args,message",
     [
