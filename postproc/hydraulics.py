@@ -298,9 +298,9 @@ def mean_profile_y90(t: np.ndarray, y: np.ndarray, c: np.ndarray, v: np.ndarray,
 
     The measured Y90 is that of a time-averaged air concentration: a phase-detection probe
     held at each y records the void fraction C(y) as the fraction of time it sits in air, and
-    Y90 is where that time-mean C reaches 0.90 (Chanson & Toombes 2002, *Can. J. Civ. Eng.*
-    29, 145-156; Chanson 2002, *The Hydraulics of Stepped Chutes and Spillways*, ch. 4):
-    ``Y90 = y90_v90(y, mean_t C(y, t))``, V90 the time-mean velocity there. The mean of the
+    Y90 is where that time-mean C reaches 0.90 (the UQ chute's measurements, Chanson & Toombes
+    2002; method.md section 2): ``Y90 = y90_v90(y, mean_t C(y, t))``, V90 the time-mean
+    velocity there. The mean of the
     snapshots' own Y90 is not the same quantity: a snapshot with air under a jet that leaves
     the step edge has C >= 0.9 at the bed and so a Y90 at the bed, however thick the jet.
 
