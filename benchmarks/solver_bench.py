@@ -30,6 +30,31 @@ def _baseline_rss() -> int:
 BASELINE_RSS = 0
 
 
+def file_backed_rss() -> tuple[int, int]:
+    """``(all, libllvmlite's)`` resident file-backed pages of this process (bytes).
+
+    Mapped library code and data: shared with every process that maps the same files, and
+    clean, so the kernel can drop them under memory pressure; LLVM (libllvmlite, which Numba
+    loads on import) is most of it. A process maps more of them as it goes, never fewer, so
+    the peak RSS less those resident before a run bounds the run's private memory at its
+    largest from above.
+    """
+    total = 0
+    llvm = 0
+    path = "[anon]"
+    with open("/proc/self/smaps") as fh:
+        for line in fh:
+            head = line.split(maxsplit=6)
+            if "-" in head[0] and len(head) >= 5 and ":" in head[3]:  # a mapping's header
+                path = head[5].strip() if len(head) > 5 else "[anon]"
+            elif head[0] == "Rss:" and path.startswith("/"):
+                kib = int(head[1]) * 1024
+                total += kib
+                if "libllvmlite" in path:
+                    llvm += kib
+    return total, llvm
+
+
 def prepare(template: str, dp: float, workdir: Path, extra: list[str]) -> Path:
     """Render ``template`` at ``dp`` and build it with gencase; return the gencase folder."""
     out = workdir / "out"
@@ -69,6 +94,7 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
     out = prepare(template, args.dp, workdir, args.set)
     t_gen = time.perf_counter() - t0
     tout = args.tout or args.tmax
+    file_before, llvm_before = file_backed_rss()
     s = run_case(out, overrides={"time_max": args.tmax, "time_out": tout},
                  threads=args.threads, progress=sys.stderr, stream=None, overwrite=True)
     print(f"case            {template} dp={args.dp} ({s['particles']:,} particles, "
@@ -83,6 +109,11 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
           f"(state arrays {s['state_bytes_per_particle']:.0f} B/particle; above the "
           f"{BASELINE_RSS / 2**20:.0f} MiB of a process that has only imported the solver: "
           f"{max(s['peak_rss_bytes'] - BASELINE_RSS, 0) / s['particles']:.0f} B/particle)")
+    private = max(s["peak_rss_bytes"] - file_before, 0)
+    print(f"  private       at most {private / 2**20:.0f} MiB = "
+          f"{private / s['particles']:.0f} B/particle (the peak less the "
+          f"{file_before / 2**20:.0f} MiB of shared library pages resident before the run, "
+          f"libllvmlite {llvm_before / 2**20:.0f} MiB of them)")
     if args.profile > 0:
         from stage_profile import report
 

@@ -23,21 +23,32 @@ from solver.layout import (
 )
 
 
+def fluid_stays(i, dim, pos, rho_new, cst):
+    """True when fluid particle i, just updated, is inside the domain and RhopOut.
+
+    Nearly every particle stays, so this one test decides most of them: a NaN fails every
+    comparison, so a particle that passes is in range and finite. The comparisons are joined
+    with ``&``, not ``and``: no branch per comparison (with ``dim`` a compile-time constant
+    the CPU Verlet update of the 21k-particle dam break took 113 us with ``&``, 123 us with
+    ``and``, 2026-12-21).
+    """
+    inside = (cst[C_RHOPOUT_MIN] <= rho_new) & (rho_new <= cst[C_RHOPOUT_MAX])
+    for d in range(dim):
+        k = d if (d == 0 or dim == 3) else 2
+        inside = inside & (cst[C_DOMAIN_MIN + k] <= pos[i, d]) & (pos[i, d]
+                                                                  <= cst[C_DOMAIN_MAX + k])
+    return inside
+
+
 def flag_fluid(i, pos, rho_new, cst, outflag):
     """Set the exclusion flag of fluid particle i after its update (0: it stays).
 
-    Nearly every particle stays, so one chain of comparisons decides that first: a NaN fails
-    every comparison, so a particle that passes is in range and finite, and the rest take
-    the full rules below (measured 2026-12-21 on the 21k-particle dam break: the Verlet update
-    took 388 us with the full rules for every particle, 181 us with this test first).
+    The full rules, in order: non-finite, out of the domain, density out of RhopOut. The CPU
+    integrators call it only for the particles :func:`fluid_stays` does not pass (measured
+    2026-12-21 on the 21k-particle dam break: the Verlet update took 388 us with these rules
+    for every particle, 181 us with a test first).
     """
     dim = pos.shape[1]
-    inside = cst[C_RHOPOUT_MIN] <= rho_new <= cst[C_RHOPOUT_MAX]
-    for d in range(dim):
-        k = d if (d == 0 or dim == 3) else 2
-        inside = inside and cst[C_DOMAIN_MIN + k] <= pos[i, d] <= cst[C_DOMAIN_MAX + k]
-    if inside:
-        return
     finite = math.isfinite(rho_new)
     for d in range(dim):
         finite = finite and math.isfinite(pos[i, d])

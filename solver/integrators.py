@@ -32,7 +32,13 @@ import math
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
-from solver.cpu_terms import dbc_density, flag_boundary, flag_fluid, tait_pressure
+from solver.cpu_terms import (
+    dbc_density,
+    flag_boundary,
+    flag_fluid,
+    fluid_stays,
+    tait_pressure,
+)
 from solver.layout import (
     C_B,
     C_GAMMA,
@@ -52,25 +58,34 @@ def eos_tait(n, rho, press, cst):
         press[i] = tait_pressure(rho[i], b, inv_rho0, gamma)
 
 
-@njit(cache=True)
-def dt_variable(n, vel, ace, viscdt, ptype, h, c0, cfl, dtmin):
-    """DualSPHysics' variable time step; returns ``(dt, clamped_to_dtmin)``."""
-    dim = vel.shape[1]
+@njit(inline="always", cache=True)
+def _dt_maxima(n, DIM, vel, ace, viscdt, ptype):  # noqa: N803
+    """``(|a|max^2, |v|max^2, viscdt max)`` over particles ``0..n-1`` (``DIM`` a literal)."""
     acemax2 = 0.0
     velmax2 = 0.0
     viscmax = 0.0
     for i in range(n):
-        if viscdt[i] > viscmax:
+        if viscdt[i] > viscmax:  # a NaN never replaces the maximum
             viscmax = viscdt[i]
         if ptype[i] != 1:
             continue
         a2 = 0.0
         v2 = 0.0
-        for d in range(dim):
+        for d in range(DIM):
             a2 += ace[i, d] * ace[i, d]
             v2 += vel[i, d] * vel[i, d]
         acemax2 = max(acemax2, a2)
         velmax2 = max(velmax2, v2)
+    return acemax2, velmax2, viscmax
+
+
+@njit(cache=True)
+def dt_variable(n, vel, ace, viscdt, ptype, h, c0, cfl, dtmin):
+    """DualSPHysics' variable time step; returns ``(dt, clamped_to_dtmin)``."""
+    if vel.shape[1] == 2:
+        acemax2, velmax2, viscmax = _dt_maxima(n, 2, vel, ace, viscdt, ptype)
+    else:
+        acemax2, velmax2, viscmax = _dt_maxima(n, 3, vel, ace, viscdt, ptype)
     dt1 = math.sqrt(h / math.sqrt(acemax2)) if acemax2 > 0.0 else math.inf
     dt2 = h / (max(c0, 10.0 * math.sqrt(velmax2)) + h * viscmax)
     dt = cfl * min(dt1, dt2)
@@ -79,86 +94,127 @@ def dt_variable(n, vel, ace, viscdt, ptype, h, c0, cfl, dtmin):
     return dt, False
 
 
+# The updates run one inlined per-particle function with the dimension as a literal 2 or 3:
+# a loop over a run-time ``pos.shape[1]`` is not unrolled, and the Verlet update of the
+# 21k-particle 2-D dam break took 211 us on one thread that way against 113 us with this
+# (with :func:`fluid_stays` in place of the full rules' first test), 2026-12-21.
+
+
+@njit(inline="always", cache=True)
+def _verlet_particle(i, DIM, euler, dt, dt2, dt205, rho0, pos, vel, rho, vel_m1, rho_m1,  # noqa: N803
+                     ace, arho, ptype, cst, outflag):
+    """Verlet update of particle i (``DIM`` a literal: the loops over it unroll)."""
+    r = rho[i]
+    rnew = (r if euler else rho_m1[i]) + dt2 * arho[i]
+    rho_m1[i] = r
+    if ptype[i] == 1:
+        for d in range(DIM):
+            k = d if (d == 0 or DIM == 3) else 2
+            a = ace[i, d] + cst[C_GRAV + k]
+            v = vel[i, d]
+            pos[i, d] += v * dt + a * dt205
+            base = v if euler else vel_m1[i, d]
+            vel_m1[i, d] = v
+            vel[i, d] = base + dt2 * a
+        rho[i] = rnew
+        if not fluid_stays(i, DIM, pos, rnew, cst):
+            flag_fluid(i, pos, rnew, cst, outflag)
+    else:
+        flag_boundary(i, rnew, cst, outflag)
+        rho[i] = dbc_density(rnew, rho0)
+
+
 @njit(parallel=True, cache=True)
 def verlet_update(n, euler, dt, pos, vel, rho, vel_m1, rho_m1, ace, arho, ptype, cst, outflag):
     """One Verlet step (``euler=True``: the decoupling Euler step) of particles ``0..n-1``."""
-    dim = pos.shape[1]
     dt2 = dt if euler else 2.0 * dt
     dt205 = 0.5 * dt * dt
     rho0 = cst[C_RHO0]
-    for i in prange(n):
-        if ptype[i] == 1:
-            for d in range(dim):
-                k = d if (d == 0 or dim == 3) else 2
-                a = ace[i, d] + cst[C_GRAV + k]
-                v = vel[i, d]
-                pos[i, d] += v * dt + a * dt205
-                base = v if euler else vel_m1[i, d]
-                vel_m1[i, d] = v
-                vel[i, d] = base + dt2 * a
-            r = rho[i]
-            rnew = (r if euler else rho_m1[i]) + dt2 * arho[i]
-            rho_m1[i] = r
-            rho[i] = rnew
-            flag_fluid(i, pos, rnew, cst, outflag)
-        else:
-            r = rho[i]
-            rnew = (r if euler else rho_m1[i]) + dt2 * arho[i]
-            rho_m1[i] = r
-            flag_boundary(i, rnew, cst, outflag)
-            rho[i] = dbc_density(rnew, rho0)
+    if pos.shape[1] == 2:
+        for i in prange(n):
+            _verlet_particle(i, 2, euler, dt, dt2, dt205, rho0, pos, vel, rho, vel_m1, rho_m1,
+                             ace, arho, ptype, cst, outflag)
+    else:
+        for i in prange(n):
+            _verlet_particle(i, 3, euler, dt, dt2, dt205, rho0, pos, vel, rho, vel_m1, rho_m1,
+                             ace, arho, ptype, cst, outflag)
+
+
+@njit(inline="always", cache=True)
+def _predictor_particle(i, DIM, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace,  # noqa: N803
+                        arho, ptype, cst, outflag):
+    """Symplectic predictor of particle i (``DIM`` a literal)."""
+    r = rho[i]
+    rho_pre[i] = r
+    rnew = r + hdt * arho[i]
+    if ptype[i] == 1:
+        for d in range(DIM):
+            k = d if (d == 0 or DIM == 3) else 2
+            v = vel[i, d]
+            pos_pre[i, d] = pos[i, d]
+            vel_pre[i, d] = v
+            pos[i, d] += hdt * v
+            vel[i, d] = v + hdt * (ace[i, d] + cst[C_GRAV + k])
+        rho[i] = rnew
+    else:
+        for d in range(DIM):
+            pos_pre[i, d] = pos[i, d]
+            vel_pre[i, d] = vel[i, d]
+        flag_boundary(i, rnew, cst, outflag)
+        rho[i] = dbc_density(rnew, rho0)
 
 
 @njit(parallel=True, cache=True)
 def symplectic_pre(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, ptype, cst,
                    outflag):
     """Symplectic predictor: half step from the state at n, which is saved in ``*_pre``."""
-    dim = pos.shape[1]
     hdt = 0.5 * dt
     rho0 = cst[C_RHO0]
-    for i in prange(n):
-        r = rho[i]
-        rho_pre[i] = r
-        rnew = r + hdt * arho[i]
-        if ptype[i] == 1:
-            for d in range(dim):
-                k = d if (d == 0 or dim == 3) else 2
-                v = vel[i, d]
-                pos_pre[i, d] = pos[i, d]
-                vel_pre[i, d] = v
-                pos[i, d] += hdt * v
-                vel[i, d] = v + hdt * (ace[i, d] + cst[C_GRAV + k])
-            rho[i] = rnew
-        else:
-            for d in range(dim):
-                pos_pre[i, d] = pos[i, d]
-                vel_pre[i, d] = vel[i, d]
-            flag_boundary(i, rnew, cst, outflag)
-            rho[i] = dbc_density(rnew, rho0)
+    if pos.shape[1] == 2:
+        for i in prange(n):
+            _predictor_particle(i, 2, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace,
+                                arho, ptype, cst, outflag)
+    else:
+        for i in prange(n):
+            _predictor_particle(i, 3, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace,
+                                arho, ptype, cst, outflag)
+
+
+@njit(inline="always", cache=True)
+def _corrector_particle(i, DIM, dt, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace,  # noqa: N803
+                        arho, ptype, cst, outflag):
+    """Symplectic corrector of particle i (``DIM`` a literal)."""
+    eps = -(arho[i] / rho[i]) * dt
+    rnew = rho_pre[i] * (2.0 - eps) / (2.0 + eps)
+    if ptype[i] == 1:
+        for d in range(DIM):
+            k = d if (d == 0 or DIM == 3) else 2
+            v0 = vel_pre[i, d]
+            v1 = v0 + dt * (ace[i, d] + cst[C_GRAV + k])
+            vel[i, d] = v1
+            pos[i, d] = pos_pre[i, d] + hdt * (v0 + v1)
+        rho[i] = rnew
+        if not fluid_stays(i, DIM, pos, rnew, cst):
+            flag_fluid(i, pos, rnew, cst, outflag)
+    else:
+        flag_boundary(i, rnew, cst, outflag)
+        rho[i] = dbc_density(rnew, rho0)
 
 
 @njit(parallel=True, cache=True)
 def symplectic_corr(n, dt, pos, vel, rho, pos_pre, vel_pre, rho_pre, ace, arho, ptype, cst,
                     outflag):
     """Symplectic corrector: full step from the saved state with the mid-step rates."""
-    dim = pos.shape[1]
     hdt = 0.5 * dt
     rho0 = cst[C_RHO0]
-    for i in prange(n):
-        eps = -(arho[i] / rho[i]) * dt
-        rnew = rho_pre[i] * (2.0 - eps) / (2.0 + eps)
-        if ptype[i] == 1:
-            for d in range(dim):
-                k = d if (d == 0 or dim == 3) else 2
-                v0 = vel_pre[i, d]
-                v1 = v0 + dt * (ace[i, d] + cst[C_GRAV + k])
-                vel[i, d] = v1
-                pos[i, d] = pos_pre[i, d] + hdt * (v0 + v1)
-            rho[i] = rnew
-            flag_fluid(i, pos, rnew, cst, outflag)
-        else:
-            flag_boundary(i, rnew, cst, outflag)
-            rho[i] = dbc_density(rnew, rho0)
+    if pos.shape[1] == 2:
+        for i in prange(n):
+            _corrector_particle(i, 2, dt, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre,
+                                ace, arho, ptype, cst, outflag)
+    else:
+        for i in prange(n):
+            _corrector_particle(i, 3, dt, hdt, rho0, pos, vel, rho, pos_pre, vel_pre, rho_pre,
+                                ace, arho, ptype, cst, outflag)
 
 
 @njit(cache=True)

@@ -75,10 +75,24 @@ def sort_by_cell(n, pos, outflag, grid, origin, cell_inv, cell_of, cell_begin, o
 def gather_rows(arr, order, out, n):
     """Rows ``0..n-1`` of a 2-D array in sorted order: ``out[k] = arr[order[k]]``."""
     m = arr.shape[1]
-    for k in prange(n):
-        src = order[k]
-        for d in range(m):
-            out[k, d] = arr[src, d]
+    # The particle arrays' widths spelt out: a loop over a run-time width copied a 2-column
+    # row in 4 ns against 1 ns for a 1-D entry (21k particles, one thread, 2026-12-21).
+    if m == 2:
+        for k in prange(n):
+            src = order[k]
+            out[k, 0] = arr[src, 0]
+            out[k, 1] = arr[src, 1]
+    elif m == 3:
+        for k in prange(n):
+            src = order[k]
+            out[k, 0] = arr[src, 0]
+            out[k, 1] = arr[src, 1]
+            out[k, 2] = arr[src, 2]
+    else:
+        for k in prange(n):
+            src = order[k]
+            for d in range(m):
+                out[k, d] = arr[src, d]
 
 
 @njit(parallel=True, cache=True)

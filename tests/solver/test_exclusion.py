@@ -1,10 +1,10 @@
 """Exclusion rules after an update (``solver.exclusion``), for every kind of particle fate.
 
 The rules are DualSPHysics' (``JSphCpu::ComputeVerlet``: a fluid particle out of the domain
-or of RhopOut is excluded; a non-finite value means divergence). ``flag_fluid`` decides the
-common case, a particle that stays, with one chain of comparisons and only then applies the
-full rules: each fate below is checked for the plain Python function and for the compiled
-one the CPU integrators call (``solver.cpu_terms``), on the value the full rules give.
+or of RhopOut is excluded; a non-finite value means divergence). The CPU integrators decide
+the common case, a particle that stays, with ``fluid_stays`` (one chain of comparisons) and
+only then apply the full rules of ``flag_fluid``: each fate below is checked for the plain
+Python functions and for the compiled ones the CPU integrators call (``solver.cpu_terms``).
 """
 
 from __future__ import annotations
@@ -57,3 +57,27 @@ def test_fluid_particle_fates(flag, xz, rho, expected):
     outflag = np.zeros(2, dtype=np.uint8)
     flag(1, pos, rho, _constants(), outflag)
     assert outflag[1] == expected and outflag[0] == 0
+
+
+@njit
+def _compiled_stays(i, pos, rho, cst):
+    return cpu_terms.fluid_stays(i, pos.shape[1], pos, rho, cst)
+
+
+def _python_stays(i, pos, rho, cst):
+    return exclusion.fluid_stays(i, pos.shape[1], pos, rho, cst)
+
+
+@pytest.mark.parametrize("stays", [_python_stays, _compiled_stays], ids=["python", "compiled"])
+@pytest.mark.parametrize(("xz", "rho", "expected"), CASES)
+def test_fast_test_passes_exactly_the_particles_that_stay(stays, xz, rho, expected):
+    pos = np.array([[0.5, 0.5], list(xz)])
+    assert bool(stays(1, pos, rho, _constants())) == (expected == 0)
+
+
+@pytest.mark.parametrize("stays", [_python_stays, _compiled_stays], ids=["python", "compiled"])
+@pytest.mark.parametrize(("y", "expected"), [(0.5, True), (1.0, True), (1.01, False),
+                                             (-0.01, False), (math.nan, False)])
+def test_fast_test_in_3d_checks_y(stays, y, expected):
+    pos = np.array([[0.5, y, 0.5]])
+    assert bool(stays(0, pos, 1000.0, _constants())) == expected
