@@ -218,7 +218,7 @@ def _w_at(x, y, z, pos, j, dim, support2, h, ak, wendland):
     return wendland_w(q, ak) if wendland else cubic_w(q, ak)
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, hist_v,
                   hist_r, zf, zi, zsurf, counts, next_id):
     """Convert, spawn and remove particles of the zones (step 1 of the module docstring).
@@ -232,14 +232,24 @@ def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, 
     parents' ids. Returns ``(new n, next id)``.
     """
     two_phase = phase.shape[0] > 0
-    m = n
-    for i in range(n):
+    # Each particle's action first, in parallel (it reads only the particle and the zone
+    # tables), then the few that act in particle order: the spawns' slots and the counters are
+    # sequential. Measured 2026-12-21 on the UQ chute at dp 0.005 (13,815 particles, 2 zones,
+    # 2 threads): the exchange took 365 us a step in one serial loop, 30 % of the sort stage.
+    code = np.empty(n, dtype=np.uint16)
+    for i in prange(n):
         if outflag[i] != 0:
+            code[i] = 0
             continue
         act, k = exchange_action(pos, i, ptype[i], zone[i], zf, zi, zsurf,
                                  phase[i] if two_phase else 0, two_phase)
-        if act == A_NONE:
+        code[i] = 0 if act == A_NONE else act * 256 + k  # zone indices are below 255
+    m = n
+    for i in range(n):
+        if code[i] == 0:
             continue
+        act = code[i] // 256
+        k = code[i] - act * 256
         if act == A_REMOVE or act == A_LEAVE_REMOVE:
             outflag[i] = OUT_ZONE
             counts[k, REMOVED] += 1
