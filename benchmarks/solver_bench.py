@@ -35,9 +35,9 @@ def file_backed_rss() -> tuple[int, int]:
 
     Mapped library code and data: shared with every process that maps the same files, and
     clean, so the kernel can drop them under memory pressure; LLVM (libllvmlite, which Numba
-    loads on import) is most of it. A process maps more of them as it goes, never fewer, so
-    the peak RSS less those resident before a run bounds the run's private memory at its
-    largest from above.
+    loads on import) is most of it. A process maps more of them as it goes and, unless memory
+    runs short, never fewer, so the peak RSS less those resident before a run bounds the
+    run's private memory at its largest from above.
     """
     total = 0
     llvm = 0
