@@ -220,7 +220,7 @@ def _w_at(x, y, z, pos, j, dim, support2, h, ak, wendland):
 
 @njit(parallel=True, cache=True)
 def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, hist_v,
-                  hist_r, zf, zi, zsurf, counts, next_id):
+                  hist_r, zf, zi, zsurf, counts, next_id, action):
     """Convert, spawn and remove particles of the zones (step 1 of the module docstring).
 
     New buffer particles are written at ``n, n+1, ...``; the caller guarantees room for one per
@@ -229,14 +229,15 @@ def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, 
     run; in a two-phase run a spawned particle keeps its parent's phase and fluid of the other
     phase than a zone's is removed, never converted, when it enters that zone's buffer.
     Spawned particles take the ids ``next_id, next_id + 1, ...`` in the order of their
-    parents' ids. Returns ``(new n, next id)``.
+    parents' ids. ``action`` (uint16, >= n entries) is work space for each particle's action
+    (``st.work["zone_action"]``). Returns ``(new n, next id)``.
     """
     two_phase = phase.shape[0] > 0
     # Each particle's action first, in parallel (it reads only the particle and the zone
     # tables), then the few that act in particle order: the spawns' slots and the counters are
     # sequential. Measured 2026-12-21 on the UQ chute at dp 0.005 (13,815 particles, 2 zones,
     # 2 threads): the exchange took 365 us a step in one serial loop, 30 % of the sort stage.
-    code = np.empty(n, dtype=np.uint16)
+    code = action
     for i in prange(n):
         if outflag[i] != 0:
             code[i] = 0
@@ -508,7 +509,8 @@ class ZoneRunner:
         removed = int(zc.counts[:, REMOVED].sum())
         m, nid = zone_exchange(st.n, a["pos"], a["vel"], a["rho"], a["mass"], a["ptype"],
                                a["mk"], a["idp"], a["zone"], self._phase(st), a["outflag"], hv,
-                               hr, self.zf, self.zi, zc.zsurf, zc.counts, zc.next_id)
+                               hr, self.zf, self.zi, zc.zsurf, zc.counts, zc.next_id,
+                               st.work["zone_action"])
         if int(zc.counts[:, REMOVED].sum()) != removed:  # most steps remove nothing
             wall_correction(n_old, a["pos"], a["rho"], hr, a["mass"], a["outflag"],
                             self._zone_walls(st, n_old), st.cst, self.wendland)
@@ -578,6 +580,8 @@ def attach(st, zone: np.ndarray | None, restart: dict | None = None) -> None:
         zsurf[:] = restart["inout_zsurf"]
         next_id = max(next_id, int(np.ravel(restart["inout_next_id"])[0]))
     st.zones = ZoneCounters(next_id=next_id, counts=counts, zsurf=zsurf)
+    # the exchange's per-particle actions (grown with the other work arrays)
+    st.work["zone_action"] = np.zeros(st.n_alloc, dtype=np.uint16)
     nbuf = int(np.count_nonzero(ptype == BUFFER))
     ensure_capacity(st, n + int(math.ceil(max(cfg.inout_memory_resize[0], 1.0) * nbuf)) + 16,
                     1.0)

@@ -46,7 +46,7 @@ def _exchange(zone, pos, ptype, cap=16, phase=None):
         ph = np.zeros(cap, np.uint8)
         ph[:n] = phase
     m, nid = inflow.zone_exchange(n, P, vel, rho, mass, pt, mk, idp, zone_arr, ph, outflag,
-                                  hv, hr, zf, zi, zs, counts, 100)
+                                  hv, hr, zf, zi, zs, counts, 100, np.zeros(cap, np.uint16))
     if phase is not None:
         return m, nid, P, pt, idp, zone_arr, outflag, counts, ph
     return m, nid, P, pt, idp, zone_arr, outflag, counts
