@@ -26,15 +26,16 @@ Each pair once. A particle meets only the neighbours after it in the cell order 
 its own row of cells, then the later rows of its 5 x 5 (x 5) stencil of cells of h) and the pair
 adds its terms to both particles: half the candidates and half the square roots, divisions
 and kernel evaluations of a gather loop.
-Threads take slabs of z-planes in two colours (:func:`solver.neighbours.slab_bounds`), so no
-two threads add to one particle at once; the sums run in a fixed order for a given thread
-count (a restart continues bit for bit), and differ from the gather loop's in the last bits
-(1e-15 relative on the dam break). A particle's cell is the one the sort gave it, not the one
-of its position now (DualSPHysics' ``dcell``): in the Symplectic corrector each pair is still
-met exactly once. Measured 2026-12-21 on the 21k-particle 2-D dam break, one force
-evaluation alternated in one process against the gather loop of the previous version: 0.79-
-0.86x its CPU time on one thread; with each particle's neighbour data in one row of
-``pair_val`` (one cache line in 2-D float64) instead of one array per quantity, 0.81x.
+Threads take slabs of rows of cells in two colours (:func:`solver.neighbours.slab_bounds`, cut
+by each row's estimated pair work), so no two threads add to one particle at once; the sums run
+in a fixed order for a given thread count and state (a restart continues bit for bit), and
+differ from the gather loop's in the last bits (1e-15 relative on the dam break). A particle's
+cell is the one the sort gave it, not the one of its position now (DualSPHysics' ``dcell``): in
+the Symplectic corrector each pair is still met exactly once. Measured 2026-12-21 on the
+21k-particle 2-D dam break, one force evaluation alternated in one process against the gather
+loop of the previous version: 0.79-0.86x its CPU time on one thread; with each particle's
+neighbour data in one row of ``pair_val`` (one cache line in 2-D float64) instead of one array
+per quantity, 0.81x.
 
 Inside the loop: a pair outside the support leaves at once, and the choices per pair inside
 it (fluid or boundary neighbour, approaching or not) are selects. Fourtakas' hydrostatic
@@ -97,6 +98,7 @@ from solver.layout import (
     P_DDTGZ,
     P_GAMMA,
     P_RHO0,
+    SLAB_HEADER,
     pair_row_start,
 )
 from solver.layout import C_AK as _C_AK
@@ -163,7 +165,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         row of cells, then the stencil's later rows) and each pair adds its terms to both:
         ``grad_j W_ji = -grad_i W_ij``, the pressure, viscosity and tensile factors are
         symmetric, continuity and density diffusion take the partner's mass and density.
-        Threads work on slabs of z-planes in two colours (:func:`slab_bounds`), so no two add
+        Threads work on slabs of rows of cells in two colours (:func:`slab_bounds`), so no two add
         to one particle at once, and the sums run in a fixed order for a given thread count.
 
         ``pair_val`` (>= n, ``solver.layout.pair_row_width``) and ``pair_acc`` (2, >= n) of
@@ -176,7 +178,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         # The loops do not check bounds: work arrays too small would be written past their end.
         if (pair_val.shape[1] < V0 + DIM + 4 or pair_val.shape[0] < n
                 or pair_acc.shape[0] < 2 or pair_acc.shape[1] < n
-                or slabs[0] < 1 or slabs.shape[0] < slabs[0] + 2):
+                or slabs[0] < 1 or slabs.shape[0] < slabs[0] + SLAB_HEADER + 1):
             raise ValueError("pair work arrays too small or slabs not cut "
                              "(solver.stepper.PairWork)")
         zero = FT(0.0)
@@ -221,228 +223,233 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         qddt = pair_acc[0]
         qnb = pair_acc[1]
         n_slabs = slabs[0]
-        zslab = slabs[1:]
+        n_seg = slabs[1]
+        seg_rows = slabs[2]
+        bound = slabs[SLAB_HEADER:]
         for colour in range(2):
             for t in prange((n_slabs - colour + 1) // 2):
                 s = 2 * t + colour
-                c = zslab[s] * plane
-                for i in range(cell_begin[c], cell_begin[zslab[s + 1] * plane]):
-                    # i's cell is the one the sort put it in (DualSPHysics' dcell), not the
-                    # one of its position now: each pair is met exactly once after a move too
-                    while cell_begin[c + 1] <= i:
-                        c += 1
-                    cz = c // plane
-                    cy = (c - cz * plane) // ncx
-                    cx = c - cz * plane - cy * ncx
-                    pti = ptype[i]
-                    fluid_i = pti == FLUID
-                    like_i = fluid_i | (INFLOW & (pti == BUFFER))  # a fluid neighbour to j
-                    ki = 0
-                    rho0_i = cst[C_RHO0]
-                    ddtgz_i = cst[C_DDTGZ]
-                    inv_gamma_i = 1.0 / cst[C_GAMMA]
-                    if TWO_PHASE:
-                        # The phase's own constants for density diffusion (solver.multiphase),
-                        # which sums over pairs of one phase only: they are the pair's.
-                        ki = phase[i]
-                        rho0_i = pcst[P_RHO0 + ki]
-                        ddtgz_i = pcst[P_DDTGZ + ki]
-                        inv_gamma_i = 1.0 / pcst[P_GAMMA + ki]
-                    g1, g2, g3, g4 = binomial_coefficients(inv_gamma_i)
-                    g1 = FT(g1)
-                    g2 = FT(g2)
-                    g3 = FT(g3)
-                    g4 = FT(g4)
-                    rho0_f = FT(rho0_i)
-                    gz = FT(ddtgz_i)
-                    xi = pos[i, 0]
-                    zi = pos[i, DIM - 1]
-                    yi = pos[i, 1] if DIM == 3 else 0.0
-                    vxi = FT(vel[i, 0])
-                    vzi = FT(vel[i, DIM - 1])
-                    vyi = FT(vel[i, 1]) if DIM == 3 else zero
-                    rhoi = FT(rho[i])
-                    pi = FT(press[i])
-                    mi = FT(mass[i])
-                    irhoi = pair_val[i, V0 + DIM + 3]
-                    tens_i = zero
-                    if TENSILE:
-                        tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
-                    vis_of_i = vis_f if like_i else vis_b  # the coefficient j sees in i
-                    ax = zero
-                    ay = zero
-                    az = zero
-                    ar = zero
-                    vdt = zero
-                    ddt = zero
-                    n_bound = zero  # boundary neighbours (DensityDT 1, 2: none next to walls)
-                    x0 = max(cx - NC, 0)
-                    x1 = min(cx + NC, ncx - 1)
-                    for zz in range(cz, min(cz + NC + 1, ncz)):
-                        for yy in range(max(cy - NC, 0) if zz > cz else cy,
-                                        min(cy + NC + 1, ncy)):
-                            row = (zz * ncy + yy) * ncx
-                            # own row: the particles after i; a later row: the stencil's cells
-                            own = zz == cz and yy == cy
-                            jbeg = i + 1 if own else cell_begin[row + x0]
-                            for jj in range(jbeg, cell_begin[row + x1 + 1]):
-                                j = np.uint64(jj)  # unsigned: no negative-index wraparound
-                                drx = FT(xi - (pos[j, 0] if F32 else pair_val[j, 0]))
-                                drz = FT(zi - (pos[j, DIM - 1] if F32 else pair_val[j, DIM - 1]))
-                                dry = zero
-                                if DIM == 3:
-                                    dry = FT(yi - (pos[j, 1] if F32 else pair_val[j, 1]))
-                                r2 = drx * drx + dry * dry + drz * drz
-                                if not ((r2 < support2) & (r2 > tiny)):
-                                    continue
-                                ptj = ptype[j]
-                                fluid_j = ptj == FLUID
-                                like_j = fluid_j | (INFLOW & (ptj == BUFFER))
-                                # A fluid particle takes every term from any neighbour, a wall
-                                # (or buffer) particle continuity and viscdt from fluid (and
-                                # buffer) neighbours; wall-wall pairs do nothing (DBC).
-                                do_i = fluid_i | like_j
-                                do_j = fluid_j | like_i
-                                if TWO_PHASE and INFLOW:
-                                    # Water does not see an air zone's buffer: it stands for
-                                    # the open atmosphere, which gives way to water (kinematic
-                                    # buffer particles would stop it like a wall); water
-                                    # reaching the zone leaves through it (solver.inflow).
-                                    kj = phase[j]
-                                    if fluid_i and ki == 0 and ptj == BUFFER and kj != 0:
-                                        do_i = False
-                                    if fluid_j and kj == 0 and pti == BUFFER and ki != 0:
-                                        do_j = False
-                                if not (do_i | do_j):
-                                    continue
-                                q = np.sqrt(r2) * inv_h
-                                if KERNEL == WENDLAND:
-                                    fac = wendland_f_inside(one - half * q, bk)
-                                else:
-                                    fac = FT(cubic_f(q, bk))
-                                frx = fac * drx
-                                fry = fac * dry
-                                frz = fac * drz
-                                dvx = vxi - pair_val[j, V0]
-                                dvz = vzi - pair_val[j, V0 + DIM - 1]
-                                dvy = vyi - pair_val[j, V0 + 1] if DIM == 3 else zero
-                                dot = drx * dvx + dry * dvy + drz * dvz
-                                mj = pair_val[j, V0 + DIM + 2]
-                                rhoj = pair_val[j, V0 + DIM]
-                                irhoj = pair_val[j, V0 + DIM + 3]
-                                pj = pair_val[j, V0 + DIM + 1]
-                                ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
-                                dot_ir2 = dot * ir2
-                                dv_grad = dvx * frx + dvy * fry + dvz * frz
-                                # The acoustic interface: water's density does not follow
-                                # the air's velocity (at 1000:1 the interface moves with the
-                                # water, as at a free surface); the air's follows the water's.
-                                cont_i = do_i
-                                cont_j = do_j
-                                across = False  # an air-water pair of fluid particles
-                                if ACOUSTIC:
-                                    across = fluid_i and fluid_j and phase[j] != ki
-                                    if across:
-                                        if ki == 0:
-                                            cont_i = False
-                                        else:
-                                            cont_j = False
-                                if do_i:
-                                    vdt = max(vdt, dot_ir2)
-                                if cont_i:
-                                    ar += continuity_term(mj, dv_grad, rhoi, irhoj)
-                                if do_j:
-                                    viscdt[j] = max(viscdt[j], dot_ir2)
-                                if cont_j:
-                                    arho[j] += continuity_term(mi, dv_grad, rhoj, irhoi)
-                                full_i = fluid_i & do_i
-                                full_j = fluid_j & do_j
-                                if not (full_i | full_j):
-                                    continue
-                                prs = pressure_term(pi, pj, irhoi, irhoj)
-                                if across:
-                                    # p_i + p_j -> 2 p*, p* the acoustic interface pressure
-                                    # of the two phases' impedances rho c0
-                                    pstar = interface_pressure(
-                                        pi, pj, rhoi * FT(pcst[P_C0 + ki]),
-                                        rhoj * FT(pcst[P_C0 + phase[j]]), -dot / np.sqrt(r2))
-                                    prs = pressure_term(pstar, pstar, irhoi, irhoj)
-                                if TENSILE:
-                                    if KERNEL == WENDLAND:
-                                        wab = FT(wendland_w(q, ak))
-                                    else:
-                                        wab = FT(cubic_w(q, ak))
-                                    tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
-                                    prs += tensile_term(wab, odw, tens_i, tens_j)
-                                vis_of_j = vis_f if like_j else vis_b
-                                dot_rf = drx * frx + dry * fry + drz * frz
-                                # Two-phase: never diffuse density across the interface (it
-                                # would move water density into the air).
-                                same = True
-                                if TWO_PHASE:
-                                    same = phase[j] == ki
-                                if full_i:
-                                    prs_i = prs
-                                    if VISCO == ARTIFICIAL:
-                                        prs_i += artificial_viscosity(dot, dot_ir2, irsum,
-                                                                      vis_of_j, zero)
-                                    p_vpm = -prs_i * mj
-                                    ax += p_vpm * frx
-                                    ay += p_vpm * fry
-                                    az += p_vpm * frz
-                                    if VISCO == LAMINAR:
-                                        lam = mj * laminar_viscosity(vis_of_j, dot_rf, ir2,
-                                                                     irsum)
-                                        ax += lam * dvx
-                                        ay += lam * dvy
-                                        az += lam * dvz
-                                    if DDT == MOLTENI:
-                                        d = ddt_molteni(mj, rhoi, irhoj, dot_rf * ir2, one)
-                                    elif DDT != 0:
-                                        drh = hydrostatic_density_difference(
-                                            gz * drz, rho0_f, g1, g2, g3, g4)
-                                        d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh,
-                                                          dot_rf * ir2)
-                                    if DDT != 0:
-                                        ddt += d if (like_j & same) else zero
-                                        if DDT == MOLTENI or DDT == FOURTAKAS:
-                                            n_bound += zero if like_j else one
-                                if full_j:
-                                    prs_j = prs
-                                    if VISCO == ARTIFICIAL:
-                                        prs_j += artificial_viscosity(dot, dot_ir2, irsum,
-                                                                      vis_of_i, zero)
-                                    p_vpm_j = prs_j * mi  # grad_j W_ji = -grad_i W_ij
-                                    ace[j, 0] += p_vpm_j * frx
-                                    ace[j, DIM - 1] += p_vpm_j * frz
+                for seg in range(n_seg):
+                    c = (seg * seg_rows + bound[s]) * ncx
+                    end = cell_begin[(seg * seg_rows + bound[s + 1]) * ncx]
+                    for i in range(cell_begin[c], end):
+                        # i's cell is the one the sort put it in (DualSPHysics' dcell), not the
+                        # one of its position now: each pair is met exactly once after a move too
+                        while cell_begin[c + 1] <= i:
+                            c += 1
+                        cz = c // plane
+                        cy = (c - cz * plane) // ncx
+                        cx = c - cz * plane - cy * ncx
+                        pti = ptype[i]
+                        fluid_i = pti == FLUID
+                        like_i = fluid_i | (INFLOW & (pti == BUFFER))  # a fluid neighbour to j
+                        ki = 0
+                        rho0_i = cst[C_RHO0]
+                        ddtgz_i = cst[C_DDTGZ]
+                        inv_gamma_i = 1.0 / cst[C_GAMMA]
+                        if TWO_PHASE:
+                            # The phase's own constants for density diffusion (solver.multiphase),
+                            # which sums over pairs of one phase only: they are the pair's.
+                            ki = phase[i]
+                            rho0_i = pcst[P_RHO0 + ki]
+                            ddtgz_i = pcst[P_DDTGZ + ki]
+                            inv_gamma_i = 1.0 / pcst[P_GAMMA + ki]
+                        g1, g2, g3, g4 = binomial_coefficients(inv_gamma_i)
+                        g1 = FT(g1)
+                        g2 = FT(g2)
+                        g3 = FT(g3)
+                        g4 = FT(g4)
+                        rho0_f = FT(rho0_i)
+                        gz = FT(ddtgz_i)
+                        xi = pos[i, 0]
+                        zi = pos[i, DIM - 1]
+                        yi = pos[i, 1] if DIM == 3 else 0.0
+                        vxi = FT(vel[i, 0])
+                        vzi = FT(vel[i, DIM - 1])
+                        vyi = FT(vel[i, 1]) if DIM == 3 else zero
+                        rhoi = FT(rho[i])
+                        pi = FT(press[i])
+                        mi = FT(mass[i])
+                        irhoi = pair_val[i, V0 + DIM + 3]
+                        tens_i = zero
+                        if TENSILE:
+                            tens_i = tensile_coefficient(pi, irhoi, t_pos, t_neg, zero)
+                        vis_of_i = vis_f if like_i else vis_b  # the coefficient j sees in i
+                        ax = zero
+                        ay = zero
+                        az = zero
+                        ar = zero
+                        vdt = zero
+                        ddt = zero
+                        n_bound = zero  # boundary neighbours (DensityDT 1, 2: none next to walls)
+                        x0 = max(cx - NC, 0)
+                        x1 = min(cx + NC, ncx - 1)
+                        for zz in range(cz, min(cz + NC + 1, ncz)):
+                            for yy in range(max(cy - NC, 0) if zz > cz else cy,
+                                            min(cy + NC + 1, ncy)):
+                                row = (zz * ncy + yy) * ncx
+                                # own row: the particles after i; a later row: the stencil's cells
+                                own = zz == cz and yy == cy
+                                jbeg = i + 1 if own else cell_begin[row + x0]
+                                for jj in range(jbeg, cell_begin[row + x1 + 1]):
+                                    j = np.uint64(jj)  # unsigned: no negative-index wraparound
+                                    drx = FT(xi - (pos[j, 0] if F32 else pair_val[j, 0]))
+                                    drz = FT(zi - (pos[j, DIM - 1] if F32
+                                                   else pair_val[j, DIM - 1]))
+                                    dry = zero
                                     if DIM == 3:
-                                        ace[j, 1] += p_vpm_j * fry
-                                    if VISCO == LAMINAR:
-                                        lam_j = mi * laminar_viscosity(vis_of_i, dot_rf, ir2,
-                                                                       irsum)
-                                        ace[j, 0] -= lam_j * dvx
-                                        ace[j, DIM - 1] -= lam_j * dvz
+                                        dry = FT(yi - (pos[j, 1] if F32 else pair_val[j, 1]))
+                                    r2 = drx * drx + dry * dry + drz * drz
+                                    if not ((r2 < support2) & (r2 > tiny)):
+                                        continue
+                                    ptj = ptype[j]
+                                    fluid_j = ptj == FLUID
+                                    like_j = fluid_j | (INFLOW & (ptj == BUFFER))
+                                    # A fluid particle takes every term from any neighbour, a wall
+                                    # (or buffer) particle continuity and viscdt from fluid (and
+                                    # buffer) neighbours; wall-wall pairs do nothing (DBC).
+                                    do_i = fluid_i | like_j
+                                    do_j = fluid_j | like_i
+                                    if TWO_PHASE and INFLOW:
+                                        # Water does not see an air zone's buffer: it stands for
+                                        # the open atmosphere, which gives way to water (kinematic
+                                        # buffer particles would stop it like a wall); water
+                                        # reaching the zone leaves through it (solver.inflow).
+                                        kj = phase[j]
+                                        if fluid_i and ki == 0 and ptj == BUFFER and kj != 0:
+                                            do_i = False
+                                        if fluid_j and kj == 0 and pti == BUFFER and ki != 0:
+                                            do_j = False
+                                    if not (do_i | do_j):
+                                        continue
+                                    q = np.sqrt(r2) * inv_h
+                                    if KERNEL == WENDLAND:
+                                        fac = wendland_f_inside(one - half * q, bk)
+                                    else:
+                                        fac = FT(cubic_f(q, bk))
+                                    frx = fac * drx
+                                    fry = fac * dry
+                                    frz = fac * drz
+                                    dvx = vxi - pair_val[j, V0]
+                                    dvz = vzi - pair_val[j, V0 + DIM - 1]
+                                    dvy = vyi - pair_val[j, V0 + 1] if DIM == 3 else zero
+                                    dot = drx * dvx + dry * dvy + drz * dvz
+                                    mj = pair_val[j, V0 + DIM + 2]
+                                    rhoj = pair_val[j, V0 + DIM]
+                                    irhoj = pair_val[j, V0 + DIM + 3]
+                                    pj = pair_val[j, V0 + DIM + 1]
+                                    ir2, irsum = pair_reciprocals(r2 + eta2, rhoi + rhoj, one)
+                                    dot_ir2 = dot * ir2
+                                    dv_grad = dvx * frx + dvy * fry + dvz * frz
+                                    # The acoustic interface: water's density does not follow
+                                    # the air's velocity (at 1000:1 the interface moves with the
+                                    # water, as at a free surface); the air's follows the water's.
+                                    cont_i = do_i
+                                    cont_j = do_j
+                                    across = False  # an air-water pair of fluid particles
+                                    if ACOUSTIC:
+                                        across = fluid_i and fluid_j and phase[j] != ki
+                                        if across:
+                                            if ki == 0:
+                                                cont_i = False
+                                            else:
+                                                cont_j = False
+                                    if do_i:
+                                        vdt = max(vdt, dot_ir2)
+                                    if cont_i:
+                                        ar += continuity_term(mj, dv_grad, rhoi, irhoj)
+                                    if do_j:
+                                        viscdt[j] = max(viscdt[j], dot_ir2)
+                                    if cont_j:
+                                        arho[j] += continuity_term(mi, dv_grad, rhoj, irhoi)
+                                    full_i = fluid_i & do_i
+                                    full_j = fluid_j & do_j
+                                    if not (full_i | full_j):
+                                        continue
+                                    prs = pressure_term(pi, pj, irhoi, irhoj)
+                                    if across:
+                                        # p_i + p_j -> 2 p*, p* the acoustic interface pressure
+                                        # of the two phases' impedances rho c0
+                                        pstar = interface_pressure(
+                                            pi, pj, rhoi * FT(pcst[P_C0 + ki]),
+                                            rhoj * FT(pcst[P_C0 + phase[j]]), -dot / np.sqrt(r2))
+                                        prs = pressure_term(pstar, pstar, irhoi, irhoj)
+                                    if TENSILE:
+                                        if KERNEL == WENDLAND:
+                                            wab = FT(wendland_w(q, ak))
+                                        else:
+                                            wab = FT(cubic_w(q, ak))
+                                        tens_j = tensile_coefficient(pj, irhoj, t_pos, t_neg, zero)
+                                        prs += tensile_term(wab, odw, tens_i, tens_j)
+                                    vis_of_j = vis_f if like_j else vis_b
+                                    dot_rf = drx * frx + dry * fry + drz * frz
+                                    # Two-phase: never diffuse density across the interface (it
+                                    # would move water density into the air).
+                                    same = True
+                                    if TWO_PHASE:
+                                        same = phase[j] == ki
+                                    if full_i:
+                                        prs_i = prs
+                                        if VISCO == ARTIFICIAL:
+                                            prs_i += artificial_viscosity(dot, dot_ir2, irsum,
+                                                                          vis_of_j, zero)
+                                        p_vpm = -prs_i * mj
+                                        ax += p_vpm * frx
+                                        ay += p_vpm * fry
+                                        az += p_vpm * frz
+                                        if VISCO == LAMINAR:
+                                            lam = mj * laminar_viscosity(vis_of_j, dot_rf, ir2,
+                                                                         irsum)
+                                            ax += lam * dvx
+                                            ay += lam * dvy
+                                            az += lam * dvz
+                                        if DDT == MOLTENI:
+                                            d = ddt_molteni(mj, rhoi, irhoj, dot_rf * ir2, one)
+                                        elif DDT != 0:
+                                            drh = hydrostatic_density_difference(
+                                                gz * drz, rho0_f, g1, g2, g3, g4)
+                                            d = ddt_fourtakas(mj, rhoi, rhoj, irhoj, drh,
+                                                              dot_rf * ir2)
+                                        if DDT != 0:
+                                            ddt += d if (like_j & same) else zero
+                                            if DDT == MOLTENI or DDT == FOURTAKAS:
+                                                n_bound += zero if like_j else one
+                                    if full_j:
+                                        prs_j = prs
+                                        if VISCO == ARTIFICIAL:
+                                            prs_j += artificial_viscosity(dot, dot_ir2, irsum,
+                                                                          vis_of_i, zero)
+                                        p_vpm_j = prs_j * mi  # grad_j W_ji = -grad_i W_ij
+                                        ace[j, 0] += p_vpm_j * frx
+                                        ace[j, DIM - 1] += p_vpm_j * frz
                                         if DIM == 3:
-                                            ace[j, 1] -= lam_j * dvy
-                                    if DDT == MOLTENI:
-                                        d_j = ddt_molteni(mi, rhoj, irhoi, dot_rf * ir2, one)
-                                    elif DDT != 0:
-                                        drh_j = hydrostatic_density_difference(
-                                            -(gz * drz), rho0_f, g1, g2, g3, g4)
-                                        d_j = ddt_fourtakas(mi, rhoj, rhoi, irhoi, drh_j,
-                                                            dot_rf * ir2)
-                                    if DDT != 0:
-                                        qddt[j] += d_j if (like_i & same) else zero
-                                        if DDT == MOLTENI or DDT == FOURTAKAS:
-                                            qnb[j] += zero if like_i else one
-                    arho[i] += ar
-                    viscdt[i] = max(viscdt[i], vdt)
-                    ace[i, 0] += ax
-                    ace[i, DIM - 1] += az
-                    if DIM == 3:
-                        ace[i, 1] += ay
-                    qddt[i] += ddt
-                    qnb[i] += n_bound
+                                            ace[j, 1] += p_vpm_j * fry
+                                        if VISCO == LAMINAR:
+                                            lam_j = mi * laminar_viscosity(vis_of_i, dot_rf, ir2,
+                                                                           irsum)
+                                            ace[j, 0] -= lam_j * dvx
+                                            ace[j, DIM - 1] -= lam_j * dvz
+                                            if DIM == 3:
+                                                ace[j, 1] -= lam_j * dvy
+                                        if DDT == MOLTENI:
+                                            d_j = ddt_molteni(mi, rhoj, irhoi, dot_rf * ir2, one)
+                                        elif DDT != 0:
+                                            drh_j = hydrostatic_density_difference(
+                                                -(gz * drz), rho0_f, g1, g2, g3, g4)
+                                            d_j = ddt_fourtakas(mi, rhoj, rhoi, irhoi, drh_j,
+                                                                dot_rf * ir2)
+                                        if DDT != 0:
+                                            qddt[j] += d_j if (like_i & same) else zero
+                                            if DDT == MOLTENI or DDT == FOURTAKAS:
+                                                qnb[j] += zero if like_i else one
+                        arho[i] += ar
+                        viscdt[i] = max(viscdt[i], vdt)
+                        ace[i, 0] += ax
+                        ace[i, DIM - 1] += az
+                        if DIM == 3:
+                            ace[i, 1] += ay
+                        qddt[i] += ddt
+                        qnb[i] += n_bound
         if DDT != 0:
             # DensityDT 1 and 2 with DBC: no diffusion for a fluid particle next to a wall.
             for i in prange(n):

@@ -62,3 +62,8 @@ def pair_row_start(dim: int, f32: bool) -> int:
 def pair_row_width(dim: int, f32: bool) -> int:
     """Columns of a ``pair_val`` row (``solver.stepper.PairWork``)."""
     return pair_row_start(dim, f32) + dim + 4
+
+#: Header of the pair loop's slab table (``solver.stepper.PairWork.slabs``, cut by
+#: ``solver.neighbours.slab_bounds``): the slab count, the segments of a slab and the rows of
+#: cells between two segments; the slabs' bounds follow.
+SLAB_HEADER = 3

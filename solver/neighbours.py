@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
-from solver.layout import FLUID
+from solver.layout import FLUID, SLAB_HEADER
 
 
 def grid_shape(dmin: np.ndarray, dmax: np.ndarray, cell: float, dim: int) -> np.ndarray:
@@ -102,49 +102,207 @@ def gather(arr, order, out, n):
         out[k] = arr[order[k]]
 
 
-#: Pair-loop work of a fluid particle against a wall particle's (which only tests candidates
-#: and takes continuity from fluid ones): 2.3-3.1 us against 0.23 us a particle, measured on
-#: the 3-D dam break's slabs (dp 0.02, 1 thread, 2026-12-21).
-FLUID_WORK = 10
+#: Pair-loop work of a candidate neighbour that leaves at the distance test, against a
+#: candidate of a pair with work (a fluid particle's, or a wall particle's fluid one): the
+#: wall-only planes of the 3-D dam break (dp 0.02, 1 thread, 2026-12-21) take 4-16 ns a
+#: candidate, its planes with water 20 ns a candidate with work.
+CANDIDATE_WORK = 0.25
+
+#: 2-D: pair-loop work of a fluid particle against a wall particle's (which only tests
+#: candidates and takes continuity from fluid ones), measured on the 3-D dam break's slabs
+#: (2.3-3.1 us against 0.23 us a particle, 2026-12-21); in 2-D a row of cells is a whole
+#: plane and these weights cut the 21k-particle dam break into slabs within 1-3 % of equal
+#: time (each slab timed alone, 2026-12-21)
+FLUID_WORK = 10.0
+
+
+@njit(inline="always")
+def _cell_of(cell_begin, c, last, k):
+    """The cell of sorted particle ``k``: the first cell from ``c`` on (at most ``last``)
+    that ends after k, found by doubling steps then halving (empty cells are skipped in
+    log time: the tank's walls leave most cells of a row empty)."""
+    if cell_begin[c + 1] > k:
+        return c
+    lo = c
+    step = 1
+    hi = min(c + 1, last)
+    while cell_begin[hi + 1] <= k and hi < last:
+        lo = hi
+        step *= 2
+        hi = min(lo + step, last)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cell_begin[mid + 1] <= k:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@njit(parallel=True, cache=True)
+def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work):
+    """Estimated pair-loop work of each row of cells (``row = cz * ncy + cy``).
+
+    In 3-D: a particle of cell c meets the candidates of its forward stencil (the rest of
+    its row of cells, the later rows: :func:`solver.interact.make_interact`), N of them, F
+    fluid. A fluid particle works on every candidate, a wall particle only on its fluid ones
+    (DBC: wall-wall pairs do nothing), and every candidate costs a distance test:
+    ``w(c) = F_c N + W_c F + CANDIDATE_WORK N_c N`` summed over the row's cells, with
+    ``F_c``, ``W_c`` and ``N_c`` the cell's fluid, other and all particles (on the 3-D dam
+    break a wall particle's work ranges from none, above the water, to a fluid particle's,
+    under it). ``fluid_before`` (>= n + 1 entries, an integer type) is scratch: it receives
+    the fluid particles before each sorted index. In 2-D a row is a plane of cells and
+    ``FLUID_WORK F + W`` of the row is enough (and costs one pass over the particles, where
+    the stencil's sums cost a tenth of the 2-D pair loop).
+    """
+    ncx = grid[0]
+    ncy = grid[1]
+    ncz = grid[2]
+    nrows = ncy * ncz
+    # each of the nt threads takes every nt-th row: the water fills the low rows
+    for t in prange(nt):
+        for r in range(t, nrows, nt):
+            cnt = 0.0
+            for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
+                cnt += 1.0 if ptype[k] == FLUID else 0.0
+            if ncy == 1:
+                cnt = FLUID_WORK * cnt + (cell_begin[(r + 1) * ncx] - cell_begin[r * ncx] - cnt)
+            row_work[r] = cnt
+    if ncy == 1:
+        return
+    run = 0
+    for r in range(nrows):
+        cnt = int(row_work[r])
+        row_work[r] = run
+        run += cnt
+    fluid_before[n] = run
+    for t in prange(nt):
+        for r in range(t, nrows, nt):
+            cnt = int(row_work[r])
+            for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
+                fluid_before[k] = cnt
+                cnt += 1 if ptype[k] == FLUID else 0
+    for t in prange(nt):
+        for r in range(t, nrows, nt):
+            row_work[r] = _row_stencil_work(r, cell_begin, grid, nc, fluid_before)
+
+
+@njit(inline="always")
+def _row_stencil_work(r, cell_begin, grid, nc, fluid_before):
+    """``sum_c F_c N + W_c F + CANDIDATE_WORK N_c N`` over the occupied cells of row r
+    (:func:`pair_work_by_row`)."""
+    ncx = grid[0]
+    ncy = grid[1]
+    ncz = grid[2]
+    w = 0.0
+    base = r * ncx
+    row_end = cell_begin[base + ncx]
+    cz = r // ncy
+    cy = r - cz * ncy
+    c = base
+    k = cell_begin[base]
+    while k < row_end:
+        c = _cell_of(cell_begin, c, base + ncx - 1, k)
+        a = k
+        b = cell_begin[c + 1]
+        k = b
+        cx = c - base
+        n_c = b - a
+        f_c = fluid_before[b] - fluid_before[a]
+        x0 = max(cx - nc, 0)
+        x1 = min(cx + nc, ncx - 1)
+        # the rest of the own row, then the later rows of the stencil
+        nn = np.int64(cell_begin[base + x1 + 1] - a)
+        fn = np.int64(fluid_before[cell_begin[base + x1 + 1]] - fluid_before[a])
+        for zz in range(cz, min(cz + nc + 1, ncz)):
+            for yy in range(max(cy - nc, 0) if zz > cz else cy + 1, min(cy + nc + 1, ncy)):
+                row = (zz * ncy + yy) * ncx
+                lo = cell_begin[row + x0]
+                hi = cell_begin[row + x1 + 1]
+                nn += hi - lo
+                fn += fluid_before[hi] - fluid_before[lo]
+        w += float(f_c * nn + (n_c - f_c) * fn) + CANDIDATE_WORK * float(n_c * nn)
+    return w
 
 
 @njit(cache=True)
-def slab_bounds(n, cell_begin, ptype, grid, nc, nt, slabs):
-    """Cut the cell grid into slabs of whole z-planes for the pair loop's two colours.
-
-    Fills ``slabs[0]`` with the slab count S and ``slabs[1..S+1]`` with the slabs' first
-    planes (``slabs[S + 1] = ncz``), for ``nt`` threads. A slab's pairs write to its own
-    planes and to the ``nc`` planes above it, so every slab spans at least ``nc`` planes: then
-    slabs ``s`` and ``s + 2`` never write to the same particle, and the slabs of one colour
-    can run in parallel. Two slabs a thread (one slab for one thread), cut where the running
-    sum of the work (:data:`FLUID_WORK` a fluid particle, 1 any other) is nearest equal shares.
-    """
-    plane = grid[0] * grid[1]
-    ncz = grid[2]
-    b = slabs[1:]
-    b[0] = 0
-    want = min(2 * nt, b.shape[0] - 1) if nt > 1 else 1
+def _cut(profile, m, span, want, bounds):
+    """Cut units ``0..m-1`` with work ``profile`` into at most ``want`` slabs of at least
+    ``span`` units each, where the running sum is nearest equal shares; fills ``bounds``
+    (first units, then m) and returns (slab count, the two colours' summed slowest slab)."""
+    total = 0.0
+    last = -1  # the last unit with work: no cut after it
+    for u in range(m):
+        total += profile[u]
+        if profile[u] > 0.0:
+            last = u
+    bounds[0] = 0
     s = 0
-    if want >= 2:
-        total = 0
-        for i in range(n):
-            total += FLUID_WORK if ptype[i] == FLUID else 1
-        run = 0
-        for zz in range(ncz - 1):
-            before = run
-            for i in range(cell_begin[zz * plane], cell_begin[(zz + 1) * plane]):
-                run += FLUID_WORK if ptype[i] == FLUID else 1
-            share = (s + 1) * total
-            if s + 1 < want and run * want >= share and cell_begin[(zz + 1) * plane] < n:
-                # plane zz crosses the next equal share: cut before or after it, whichever
-                # is nearer the share (planes are coarse in 3-D), if the slab stays thick
-                if share - before * want < run * want - share and zz - b[s] >= nc:
-                    s += 1
-                    b[s] = zz
-                elif zz + 1 - b[s] >= nc:
-                    s += 1
-                    b[s] = zz + 1
-        if s > 0 and ncz - b[s] < nc:
-            s -= 1  # the last slab would be too thin: it joins the one before
-    b[s + 1] = ncz
-    slabs[0] = s + 1
+    run = 0.0
+    for u in range(m - 1):
+        before = run
+        run += profile[u]
+        share = (s + 1) * total
+        if s + 1 < want and run * want >= share and total > 0.0 and u < last:
+            # unit u crosses the next equal share: cut before or after it, whichever is
+            # nearer the share, if the slab stays thick enough
+            if share - before * want < run * want - share and u - bounds[s] >= span:
+                s += 1
+                bounds[s] = u
+            elif u + 1 - bounds[s] >= span:
+                s += 1
+                bounds[s] = u + 1
+    if s > 0 and m - bounds[s] < span:
+        s -= 1  # the last slab would be too thin: it joins the one before
+    bounds[s + 1] = m
+    slowest = np.zeros(2)
+    for t in range(s + 1):
+        w = 0.0
+        for u in range(bounds[t], bounds[t + 1]):
+            w += profile[u]
+        slowest[t % 2] = max(slowest[t % 2], w)
+    return s + 1, slowest[0] + slowest[1]
+
+
+@njit(cache=True)
+def slab_bounds(grid, nc, nt, row_work, slabs):
+    """Cut the particles into slabs for the pair loop's two colours, for ``nt`` threads.
+
+    A slab is a range of rows of cells (``row = cz * ncy + cy``: one range of sorted
+    particles), or in 3-D a range of cy across all z-planes, whichever gives the more even
+    work (``row_work``, :func:`pair_work_by_row`): planes of cells of h are coarse in 3-D,
+    and shallow water fills few of them. ``slabs`` receives :data:`SLAB_HEADER` entries (the
+    slab count S; the segments of a slab, 1 or ncz; the rows between segments, 0 or ncy),
+    then the S + 1 bounds (first rows of the slabs or first cy, then the end).
+
+    A particle writes only to the neighbours after it in the cell order: the rows up to
+    ``nc * ncy + min(nc, ncy - 1)`` after its own, and cy within ``nc`` of its own. Every
+    slab spans at least that reach (rows) or ``2 nc`` (cy), so slabs ``s`` and ``s + 2``
+    never write to the same particle and the slabs of one colour can run in parallel. Two
+    slabs a thread, cut where the running sum of the work is nearest equal shares.
+    """
+    ncy = grid[1]
+    ncz = grid[2]
+    nrows = ncy * ncz
+    want = min(2 * nt, slabs.shape[0] - SLAB_HEADER - 1)
+    b = slabs[SLAB_HEADER:]
+    slabs[1] = 1
+    slabs[2] = 0
+    if nt < 2 or want < 2:
+        slabs[0] = 1
+        b[0] = 0
+        b[1] = nrows
+        return
+    n_rows, cost_rows = _cut(row_work, nrows, nc * ncy + min(nc, ncy - 1), want, b)
+    slabs[0] = n_rows
+    if ncy > 1:
+        by_y = np.zeros(ncy)
+        for r in range(nrows):
+            by_y[r % ncy] += row_work[r]
+        bounds_y = np.zeros(want + 1, np.int64)
+        n_y, cost_y = _cut(by_y, ncy, 2 * nc, want, bounds_y)
+        if n_y > 1 and cost_y < cost_rows:
+            slabs[0] = n_y
+            slabs[1] = ncz
+            slabs[2] = ncy
+            b[:n_y + 1] = bounds_y[:n_y + 1]

@@ -28,9 +28,16 @@ from solver.layout import (
     NO_PHASE,
     NO_PHASE_CONSTANTS,
     PERSISTENT,
+    SLAB_HEADER,
     pair_row_width,
 )
-from solver.neighbours import gather, gather_rows, slab_bounds, sort_by_cell
+from solver.neighbours import (
+    gather,
+    gather_rows,
+    pair_work_by_row,
+    slab_bounds,
+    sort_by_cell,
+)
 
 if TYPE_CHECKING:  # the state module sits above this one in the import order
     from solver.state import State
@@ -74,7 +81,7 @@ class PairWork:
     components, density, pressure, mass, 1/density: the pair loop multiplies by the
     reciprocal instead of dividing per pair), so a neighbour costs one or two cache lines.
     ``acc`` (2, capacity) of the float type holds each particle's density-diffusion sum and
-    boundary-neighbour count, ``slabs`` the loop's slabs of z-planes
+    boundary-neighbour count, ``slabs`` the loop's slabs of rows of cells
     (``solver.neighbours.slab_bounds``). They grow with the particle arrays.
     """
 
@@ -87,13 +94,27 @@ class PairWork:
         self.width = pair_row_width(dim, np.dtype(dtype) == np.float32)
         self.val = np.zeros((0, self.width), dtype=dtype)
         self.acc = np.zeros((2, 0), dtype=dtype)
-        self.slabs = np.zeros(self.MAX_SLABS + 2, dtype=np.int64)
+        self.slabs = np.zeros(self.MAX_SLABS + SLAB_HEADER + 1, dtype=np.int64)
+        #: each row of cells' estimated pair work, for the slab cuts
+        self.row_work = np.zeros(0)
 
     def cut_slabs(self, st: State) -> None:
         """Cut the slabs for this step's cell sort and the threads Numba runs now (once a
-        sort: a Symplectic step's two force evaluations share them)."""
-        slab_bounds(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid, CELLS_PER_SUPPORT,
-                    numba.get_num_threads(), self.slabs)
+        sort: a Symplectic step's two force evaluations share them), by each row of cells'
+        estimated pair work (:func:`solver.neighbours.pair_work_by_row`; ``acc`` is its
+        scratch until the pair loop zeroes it)."""
+        nt = numba.get_num_threads()
+        nrows = int(st.grid[1] * st.grid[2])
+        if nt > 1:
+            if self.row_work.shape[0] != nrows:
+                self.row_work = np.zeros(nrows)
+            _, acc, _ = self.rows(st)
+            # the pair loop's own work array, whole (2 x capacity >= n + 1 entries), as
+            # integers of its width
+            counts = acc.reshape(-1).view(np.int64 if acc.itemsize == 8 else np.int32)
+            pair_work_by_row(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid,
+                             CELLS_PER_SUPPORT, nt, counts, self.row_work)
+        slab_bounds(st.grid, CELLS_PER_SUPPORT, nt, self.row_work, self.slabs)
 
     def rows(self, st: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(val, acc, slabs)`` with room for ``st.n_alloc`` particles."""

@@ -58,7 +58,7 @@ def _fresh_ir(features):
             np.ones(n), np.ones(n, np.uint8), np.zeros(n, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
             np.zeros(n), np.zeros(n), np.zeros((n, pair_row_width(features.dim, False))),
-            np.zeros((2, n)), np.array([1, 0, 1]))  # PairWork rows: one slab
+            np.zeros((2, n)), np.array([1, 1, 0, 0, 1]))  # PairWork rows: one slab
     try:
         fresh(*args)
     finally:
