@@ -157,7 +157,7 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
 
     @njit(parallel=True, cache=True, fastmath=set(FASTMATH), error_model="numpy")
     def interact(n, pos, vel, rho, press, mass, ptype, phase, cell_begin, grid, cst, pcst, ace,
-                 arho, viscdt, pair_val, pair_acc, slabs):
+                 arho, viscdt, pair_val, pair_acc, slabs, quiet):
         """Forces, density rates and viscdt of particles ``0..n-1``, each pair evaluated once.
 
         ``grid`` = (ncx, ncy, ncz); ``cell_begin[c]`` is the first sorted particle of cell c.
@@ -173,12 +173,15 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
         float64 the position, then velocity, density, pressure, mass, 1/density), its
         density-diffusion sum and boundary-neighbour count; ``slabs`` are those of
         ``solver.neighbours.slab_bounds``. In precision 32 positions are read from ``pos``:
-        the pair distance is formed in float64 first.
+        the pair distance is formed in float64 first. In 3-D, ``quiet`` (>= n) flags the
+        particles with no pair to evaluate (walls with no fluid or buffer particle in their
+        forward stencil, ``solver.neighbours.pair_work_by_row``), which are skipped.
         """
         # The loops do not check bounds: work arrays too small would be written past their end.
         if (pair_val.shape[1] < V0 + DIM + 4 or pair_val.shape[0] < n
                 or pair_acc.shape[0] < 2 or pair_acc.shape[1] < n
-                or slabs[0] < 1 or slabs.shape[0] < slabs[0] + SLAB_HEADER + 1):
+                or slabs[0] < 1 or slabs.shape[0] < slabs[0] + SLAB_HEADER + 1
+                or (DIM == 3 and quiet.shape[0] < n)):
             raise ValueError("pair work arrays too small or slabs not cut "
                              "(solver.stepper.PairWork)")
         zero = FT(0.0)
@@ -237,6 +240,9 @@ def make_interact(DIM: int, KERNEL: int, VISCO: int, DDT: int, TENSILE: bool,  #
                         # one of its position now: each pair is met exactly once after a move too
                         while cell_begin[c + 1] <= i:
                             c += 1
+                        if DIM == 3:
+                            if quiet[i]:
+                                continue  # a wall particle with no fluid in reach
                         cz = c // plane
                         cy = (c - cz * plane) // ncx
                         cx = c - cz * plane - cy * ncx

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 import solver.jitcache  # noqa: F401  (solver kernels' cache key; before any @njit)
-from solver.layout import FLUID, SLAB_HEADER
+from solver.layout import BUFFER, FLUID, SLAB_HEADER
 
 
 def grid_shape(dmin: np.ndarray, dmax: np.ndarray, cell: float, dim: int) -> np.ndarray:
@@ -140,7 +140,7 @@ def _cell_of(cell_begin, c, last, k):
 
 
 @njit(parallel=True, cache=True)
-def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work):
+def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work, quiet):
     """Estimated pair-loop work of each row of cells (``row = cz * ncy + cy``).
 
     In 3-D: a particle of cell c meets the candidates of its forward stencil (the rest of
@@ -154,6 +154,12 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work)
     the fluid particles before each sorted index. In 2-D a row is a plane of cells and
     ``FLUID_WORK F + W`` of the row is enough (and costs one pass over the particles, where
     the stencil's sums cost a tenth of the 2-D pair loop).
+
+    ``quiet`` (>= n entries, or none) receives 1 for each particle of a cell whose forward
+    stencil holds no fluid or buffer particle: wall particles with no pair to evaluate (in
+    the 3-D dam break three quarters of the walls: above the water and away from it), which
+    the pair loop skips; 0 for every other particle (and for all when ``ncy`` is 1). Buffer
+    particles count as fluid here, as they are fluid neighbours to walls.
     """
     ncx = grid[0]
     ncy = grid[1]
@@ -164,7 +170,9 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work)
         for r in range(t, nrows, nt):
             cnt = 0.0
             for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
-                cnt += 1.0 if ptype[k] == FLUID else 0.0
+                cnt += 1.0 if (ptype[k] == FLUID) | (ptype[k] == BUFFER) else 0.0
+                if ncy == 1 and quiet.shape[0] > 0:
+                    quiet[k] = 0
             if ncy == 1:
                 cnt = FLUID_WORK * cnt + (cell_begin[(r + 1) * ncx] - cell_begin[r * ncx] - cnt)
             row_work[r] = cnt
@@ -181,16 +189,16 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work)
             cnt = int(row_work[r])
             for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
                 fluid_before[k] = cnt
-                cnt += 1 if ptype[k] == FLUID else 0
+                cnt += 1 if (ptype[k] == FLUID) | (ptype[k] == BUFFER) else 0
     for t in prange(nt):
         for r in range(t, nrows, nt):
-            row_work[r] = _row_stencil_work(r, cell_begin, grid, nc, fluid_before)
+            row_work[r] = _row_stencil_work(r, cell_begin, grid, nc, fluid_before, quiet)
 
 
 @njit(inline="always")
-def _row_stencil_work(r, cell_begin, grid, nc, fluid_before):
-    """``sum_c F_c N + W_c F + CANDIDATE_WORK N_c N`` over the occupied cells of row r
-    (:func:`pair_work_by_row`)."""
+def _row_stencil_work(r, cell_begin, grid, nc, fluid_before, quiet):
+    """``sum_c F_c N + W_c F + CANDIDATE_WORK N_c N`` over the occupied cells of row r, and
+    the quiet flags of their particles (:func:`pair_work_by_row`)."""
     ncx = grid[0]
     ncy = grid[1]
     ncz = grid[2]
@@ -222,6 +230,9 @@ def _row_stencil_work(r, cell_begin, grid, nc, fluid_before):
                 nn += hi - lo
                 fn += fluid_before[hi] - fluid_before[lo]
         w += float(f_c * nn + (n_c - f_c) * fn) + CANDIDATE_WORK * float(n_c * nn)
+        if quiet.shape[0] > 0:
+            for q in range(a, b):
+                quiet[q] = 1 if fn == 0 else 0
     return w
 
 

@@ -97,6 +97,8 @@ class PairWork:
         self.slabs = np.zeros(self.MAX_SLABS + SLAB_HEADER + 1, dtype=np.int64)
         #: each row of cells' estimated pair work, for the slab cuts
         self.row_work = np.zeros(0)
+        #: 3-D: 1 for the particles the pair loop skips (walls with no fluid in reach)
+        self.quiet = np.zeros(0, dtype=np.uint8)
 
     def cut_slabs(self, st: State) -> None:
         """Cut the slabs for this step's cell sort and the threads Numba runs now (once a
@@ -105,23 +107,26 @@ class PairWork:
         scratch until the pair loop zeroes it)."""
         nt = numba.get_num_threads()
         nrows = int(st.grid[1] * st.grid[2])
-        if nt > 1:
+        if nt > 1 or self.dim == 3:
             if self.row_work.shape[0] != nrows:
                 self.row_work = np.zeros(nrows)
-            _, acc, _ = self.rows(st)
+            _, acc, _, quiet = self.rows(st)
             # the pair loop's own work array, whole (2 x capacity >= n + 1 entries), as
             # integers of its width
             counts = acc.reshape(-1).view(np.int64 if acc.itemsize == 8 else np.int32)
             pair_work_by_row(st.n, st.work["cell_begin"], st.arrays["ptype"], st.grid,
-                             CELLS_PER_SUPPORT, nt, counts, self.row_work)
+                             CELLS_PER_SUPPORT, nt, counts, self.row_work, quiet)
         slab_bounds(st.grid, CELLS_PER_SUPPORT, nt, self.row_work, self.slabs)
 
-    def rows(self, st: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(val, acc, slabs)`` with room for ``st.n_alloc`` particles."""
+    def rows(self, st: State) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(val, acc, slabs, quiet)`` with room for ``st.n_alloc`` particles (``quiet``
+        in 3-D only)."""
         if self.val.shape[0] < st.n:
             self.val = np.zeros((st.n_alloc, self.width), dtype=self.dtype)
             self.acc = np.zeros((2, st.n_alloc), dtype=self.dtype)
-        return self.val, self.acc, self.slabs
+            if self.dim == 3:
+                self.quiet = np.zeros(st.n_alloc, dtype=np.uint8)
+        return self.val, self.acc, self.slabs, self.quiet
 
 
 class StepResult:

@@ -58,7 +58,8 @@ def _fresh_ir(features):
             np.ones(n), np.ones(n, np.uint8), np.zeros(n, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, features.dim)),
             np.zeros(n), np.zeros(n), np.zeros((n, pair_row_width(features.dim, False))),
-            np.zeros((2, n)), np.array([1, 1, 0, 0, 1]))  # PairWork rows: one slab
+            np.zeros((2, n)), np.array([1, 1, 0, 0, 1]),  # PairWork rows: one slab
+            np.zeros(n, np.uint8))
     try:
         fresh(*args)
     finally:
@@ -127,6 +128,16 @@ def test_pair_loop_refuses_too_small_work_arrays():
     args = [n, np.zeros((n, 2)), np.zeros((n, 2)), np.ones(n), np.zeros(n), np.ones(n),
             np.ones(n, np.uint8), np.zeros(0, np.uint8), np.zeros(4, np.int64),
             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, 2)), np.zeros(n),
-            np.zeros(n), np.zeros((n, 2 + 3)), np.zeros((2, n)), np.array([1, 0, 1])]
+            np.zeros(n), np.zeros((n, 2 + 3)), np.zeros((2, n)), np.array([1, 1, 0, 0, 1]),
+            np.zeros(0, np.uint8)]
     with pytest.raises(ValueError, match="pair work arrays too small"):
         k(*args)
+    # 3-D: the rows wide enough, the quiet flags (one a particle) missing
+    k3 = kernels_for(Features(dim=3)).interact
+    args3 = [n, np.zeros((n, 3)), np.zeros((n, 3)), np.ones(n), np.zeros(n), np.ones(n),
+             np.ones(n, np.uint8), np.zeros(0, np.uint8), np.zeros(4, np.int64),
+             np.ones(3, np.int64), np.ones(40), np.ones(16), np.zeros((n, 3)), np.zeros(n),
+             np.zeros(n), np.zeros((n, pair_row_width(3, False))), np.zeros((2, n)),
+             np.array([1, 1, 0, 0, 1]), np.zeros(0, np.uint8)]
+    with pytest.raises(ValueError, match="pair work arrays too small"):
+        k3(*args3)

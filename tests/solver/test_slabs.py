@@ -51,15 +51,15 @@ def rates_with_slabs(features, n_threads: int, wide: bool = False):
                     np.ones(n, np.uint16), np.arange(n, dtype=np.uint32))
     stp = make_stepper(st)
     stp.sort(st)
-    val, acc, slabs = stp.pair_work.rows(st)
+    val, acc, slabs, quiet = stp.pair_work.rows(st)
     row_work = np.zeros(st.grid[1] * st.grid[2])
     pair_work_by_row(st.n, st.work["cell_begin"], st.ptype, st.grid, CELLS_PER_SUPPORT,
-                     n_threads, acc.reshape(-1).view(np.int64), row_work)
+                     n_threads, acc.reshape(-1).view(np.int64), row_work, quiet)
     slab_bounds(st.grid, CELLS_PER_SUPPORT, n_threads, row_work, slabs)
     a = st.arrays
     stp.interact(st.n, a["pos"], a["vel"], a["rho"], a["press"], a["mass"], a["ptype"],
                  NO_PHASE, st.work["cell_begin"], st.grid, st.cst, NO_PHASE_CONSTANTS, a["ace"],
-                 a["arho"], a["viscdt"], val, acc, slabs)
+                 a["arho"], a["viscdt"], val, acc, slabs, quiet)
     inv = np.argsort(st.idp[:n])
     return slabs.copy(), [a[k][:n][inv].copy() for k in ("ace", "arho", "viscdt")]
 
@@ -117,7 +117,7 @@ def test_slabs_of_one_colour_never_write_to_one_particle(seed):
     for nt in (1, 2, 3, 8):
         row_work = np.zeros(nrows)
         pair_work_by_row(n, cell_begin, ptype, grid, CELLS_PER_SUPPORT, nt,
-                         np.zeros(n + 1, np.int64), row_work)
+                         np.zeros(n + 1, np.int64), row_work, np.zeros(0, np.uint8))
         slabs = np.zeros(256 + SLAB_HEADER + 1, np.int64)
         slab_bounds(grid, CELLS_PER_SUPPORT, nt, row_work, slabs)
         s = int(slabs[0])
@@ -145,7 +145,7 @@ def test_pair_work_by_row_counts_the_stencil():
     ptype = np.ones(125, np.uint8)
     row_work = np.zeros(25)
     pair_work_by_row(125, cell_begin, ptype, grid, CELLS_PER_SUPPORT, 2,
-                     np.zeros(126, np.int64), row_work)
+                     np.zeros(126, np.int64), row_work, np.zeros(0, np.uint8))
     # row (cz 0, cy 0): cells cx 0..4, each meeting the rest of its row (x within 2, itself
     # included) and rows cy 1, 2 of plane 0 and cy 0..2 of planes 1, 2 (x within 2)
     want = 0.0
@@ -154,3 +154,40 @@ def test_pair_work_by_row_counts_the_stencil():
         nn = (min(cx + 2, 4) - cx + 1) + 2 * win + 2 * 3 * win
         want += nn + 0.25 * nn
     assert row_work[0] == pytest.approx(want)
+
+
+def test_quiet_walls_change_no_rate():
+    """3-D: the walls the pair loop skips (no fluid in their forward stencil) are the ones
+    with no pair to evaluate. A floor four times the block's width and a wall column away from
+    the water: the rates with the skip equal those without it, bit for bit."""
+    pos, ptype = block(3)
+    dp = 0.02
+    far = np.stack(np.meshgrid(np.arange(-8, 16) * dp, np.arange(-8, 16) * dp, [0.0],
+                               indexing="ij"), -1).reshape(-1, 3)
+    far = far[(far[:, 0] < 0) | (far[:, 0] > 6.5 * dp) | (far[:, 1] < 0) | (far[:, 1] > 6.5 * dp)]
+    column = np.stack(np.meshgrid([0.4], [0.0, dp], np.arange(12) * dp, indexing="ij"),
+                      -1).reshape(-1, 3)
+    pos = np.vstack([pos, far, column])
+    ptype = np.r_[ptype, np.zeros(len(far) + len(column), np.uint8)]
+    n = len(pos)
+    rng = np.random.default_rng(3)
+    vel = rng.normal(0.0, 0.3, (n, 3))
+    rho = RHO0 * (1 + rng.uniform(-0.01, 0.01, n))
+    st = make_state(cfg_for(Features(dim=3)), pos, vel, rho, np.full(n, RHO0 * dp**3), ptype,
+                    np.ones(n, np.uint16), np.arange(n, dtype=np.uint32))
+    stp = make_stepper(st)
+    stp.sort(st)
+    val, acc, slabs, quiet = stp.pair_work.rows(st)
+    a = st.arrays
+    got = {}
+    for skip in (True, False):
+        stp.pair_work.cut_slabs(st)
+        if not skip:
+            quiet[:] = 0
+        else:
+            assert quiet[:n].sum() > len(column)  # the column and most of the far floor
+            assert np.all(a["ptype"][:n][quiet[:n] == 1] == 0)  # walls only
+        stp.forces(st)
+        got[skip] = [a[k][:n].copy() for k in ("ace", "arho", "viscdt")]
+    for g, r in zip(got[True], got[False], strict=True):
+        assert np.array_equal(g, r)
