@@ -30,33 +30,42 @@ def grid_shape(dmin: np.ndarray, dmax: np.ndarray, cell: float, dim: int) -> np.
     return np.array(n, dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def sort_by_cell(n, pos, outflag, grid, origin, cell_inv, cell_of, cell_begin, order):
     """Stable counting sort of particles ``0..n-1`` by cell.
 
     Fills ``order`` (new position k holds old particle ``order[k]``) and ``cell_begin``
     (``ncells + 2`` entries: first sorted index of each cell, then the sentinel cell, then n).
-    Returns the number of particles still in the simulation.
+    Returns the number of particles still in the simulation. The cells are found in
+    parallel, the counts and the scatter run in particle order (1 M particles, 2 threads:
+    8.0-9.4 -> 6.2-9.1 ms, 2026-12-21).
     """
     dim = pos.shape[1]
     ncx = grid[0]
     ncy = grid[1]
     ncz = grid[2]
     ncells = ncx * ncy * ncz
-    for c in range(ncells + 2):
+    for c in prange(ncells + 2):
         cell_begin[c] = 0
-    for i in range(n):
-        if outflag[i] != 0:
+    if dim == 2:
+        for i in prange(n):
             c = ncells
-        else:
-            cx = min(max(int((pos[i, 0] - origin[0]) * cell_inv), 0), ncx - 1)
-            cz = min(max(int((pos[i, dim - 1] - origin[2]) * cell_inv), 0), ncz - 1)
-            cy = 0
-            if dim == 3:
+            if outflag[i] == 0:
+                cx = min(max(int((pos[i, 0] - origin[0]) * cell_inv), 0), ncx - 1)
+                cz = min(max(int((pos[i, 1] - origin[2]) * cell_inv), 0), ncz - 1)
+                c = cz * ncx + cx
+            cell_of[i] = c
+    else:
+        for i in prange(n):
+            c = ncells
+            if outflag[i] == 0:
+                cx = min(max(int((pos[i, 0] - origin[0]) * cell_inv), 0), ncx - 1)
                 cy = min(max(int((pos[i, 1] - origin[1]) * cell_inv), 0), ncy - 1)
-            c = (cz * ncy + cy) * ncx + cx
-        cell_of[i] = c
-        cell_begin[c + 1] += 1
+                cz = min(max(int((pos[i, 2] - origin[2]) * cell_inv), 0), ncz - 1)
+                c = (cz * ncy + cy) * ncx + cx
+            cell_of[i] = c
+    for i in range(n):
+        cell_begin[cell_of[i] + 1] += 1
     for c in range(ncells + 1):
         cell_begin[c + 1] += cell_begin[c]
     # cell_begin[c] is now the start of cell c; use it as a running cursor, then shift back.
