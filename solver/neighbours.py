@@ -174,6 +174,10 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work,
     ncy = grid[1]
     ncz = grid[2]
     nrows = ncy * ncz
+    # the loops do not check bounds: arrays too small would be written past their end
+    if (row_work.shape[0] < nrows or (ncy > 1 and fluid_before.shape[0] < n + 1)
+            or 0 < quiet.shape[0] < n):
+        raise ValueError("pair_work_by_row: work arrays too small")
     # each of the nt threads takes every nt-th row: the water fills the low rows
     for t in prange(nt):
         for r in range(t, nrows, nt):

@@ -107,7 +107,7 @@ class PairWork:
         scratch until the pair loop zeroes it)."""
         nt = numba.get_num_threads()
         nrows = int(st.grid[1] * st.grid[2])
-        if nt > 1 or self.dim == 3:
+        if (nt > 1 or self.dim == 3) and st.n > 0:
             if self.row_work.shape[0] != nrows:
                 self.row_work = np.zeros(nrows)
             _, acc, _, quiet = self.rows(st)

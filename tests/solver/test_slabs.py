@@ -191,3 +191,17 @@ def test_quiet_walls_change_no_rate():
         got[skip] = [a[k][:n].copy() for k in ("ace", "arho", "viscdt")]
     for g, r in zip(got[True], got[False], strict=True):
         assert np.array_equal(g, r)
+
+
+def test_pair_work_by_row_refuses_too_small_arrays():
+    grid = np.array([2, 2, 2], np.int64)
+    cell_begin = np.r_[0, np.arange(1, 9), 8].astype(np.int64)
+    ptype = np.ones(8, np.uint8)
+    ok = dict(fluid_before=np.zeros(9, np.int64), row_work=np.zeros(4),
+              quiet=np.zeros(8, np.uint8))
+    pair_work_by_row(8, cell_begin, ptype, grid, CELLS_PER_SUPPORT, 1, *ok.values())
+    for key, short in (("fluid_before", np.zeros(8, np.int64)), ("row_work", np.zeros(3)),
+                       ("quiet", np.zeros(7, np.uint8))):
+        bad = {**ok, key: short}
+        with pytest.raises(ValueError, match="too small"):
+            pair_work_by_row(8, cell_begin, ptype, grid, CELLS_PER_SUPPORT, 1, *bad.values())
