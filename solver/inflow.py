@@ -237,20 +237,19 @@ def zone_exchange(n, pos, vel, rho, mass, ptype, mk, idp, zone, phase, outflag, 
     # tables), then the few that act in particle order: the spawns' slots and the counters are
     # sequential. Measured 2026-12-21 on the UQ chute at dp 0.005 (13,815 particles, 2 zones,
     # 2 threads): the exchange took 365 us a step in one serial loop, 30 % of the sort stage.
-    code = action
     for i in prange(n):
         if outflag[i] != 0:
-            code[i] = 0
+            action[i] = 0
             continue
         act, k = exchange_action(pos, i, ptype[i], zone[i], zf, zi, zsurf,
                                  phase[i] if two_phase else 0, two_phase)
-        code[i] = 0 if act == A_NONE else act * 256 + k  # zone indices are below 255
+        action[i] = 0 if act == A_NONE else act * 256 + k  # zone indices are below 255
     m = n
     for i in range(n):
-        if code[i] == 0:
+        if action[i] == 0:
             continue
-        act = code[i] // 256
-        k = code[i] - act * 256
+        act = action[i] // 256
+        k = action[i] - act * 256
         if act == A_REMOVE or act == A_LEAVE_REMOVE:
             outflag[i] = OUT_ZONE
             counts[k, REMOVED] += 1

@@ -126,6 +126,12 @@ FLUID_WORK = 10.0
 
 
 @njit(inline="always")
+def _acts_as_fluid(p):
+    """A fluid particle, or a buffer one (a fluid neighbour to walls): 1, else 0."""
+    return 1 if (p == FLUID) | (p == BUFFER) else 0
+
+
+@njit(inline="always")
 def _cell_of(cell_begin, c, last, k):
     """The cell of sorted particle ``k``: the first cell from ``c`` on (at most ``last``)
     that ends after k, found by doubling steps then halving (empty cells are skipped in
@@ -183,7 +189,7 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work,
         for r in range(t, nrows, nt):
             cnt = 0.0
             for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
-                cnt += 1.0 if (ptype[k] == FLUID) | (ptype[k] == BUFFER) else 0.0
+                cnt += _acts_as_fluid(ptype[k])
                 if ncy == 1 and quiet.shape[0] > 0:
                     quiet[k] = 0
             if ncy == 1:
@@ -202,7 +208,7 @@ def pair_work_by_row(n, cell_begin, ptype, grid, nc, nt, fluid_before, row_work,
             cnt = int(row_work[r])
             for k in range(cell_begin[r * ncx], cell_begin[(r + 1) * ncx]):
                 fluid_before[k] = cnt
-                cnt += 1 if (ptype[k] == FLUID) | (ptype[k] == BUFFER) else 0
+                cnt += _acts_as_fluid(ptype[k])
     for t in prange(nt):
         for r in range(t, nrows, nt):
             row_work[r] = _row_stencil_work(r, cell_begin, grid, nc, fluid_before, quiet)
@@ -279,13 +285,17 @@ def _cut(profile, m, span, want, bounds):
     if s > 0 and m - bounds[s] < span:
         s -= 1  # the last slab would be too thin: it joins the one before
     bounds[s + 1] = m
-    slowest = np.zeros(2)
+    slowest_even = 0.0
+    slowest_odd = 0.0
     for t in range(s + 1):
         w = 0.0
         for u in range(bounds[t], bounds[t + 1]):
             w += profile[u]
-        slowest[t % 2] = max(slowest[t % 2], w)
-    return s + 1, slowest[0] + slowest[1]
+        if t % 2 == 0:
+            slowest_even = max(slowest_even, w)
+        else:
+            slowest_odd = max(slowest_odd, w)
+    return s + 1, slowest_even + slowest_odd
 
 
 @njit(cache=True)
