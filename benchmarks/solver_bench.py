@@ -18,16 +18,26 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 
 
-def _baseline_rss() -> int:
-    """Peak RSS of a fresh process that imports the solver and compiles nothing (bytes)."""
-    code = ("import resource, solver.run, solver.assemble; "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+def _baseline_rss(load_kernel: bool = False) -> int:
+    """Peak RSS of a fresh process that imports the solver (bytes).
+
+    With ``load_kernel`` the process also runs one small solver kernel (from Numba's disk
+    cache, once a run has filled it): Numba's first call, whatever the kernel, imports its
+    typing and lowering registries (about 220 modules) and starts LLVM's JIT, and that is
+    most of the memory a run holds before its first particle.
+    """
+    code = "import resource, solver.run, solver.assemble"
+    if load_kernel:
+        code += ("; import numpy as np; from solver.integrators import scan_flags; "
+                 "scan_flags(4, np.zeros(4, dtype=np.uint8))")
+    code += "; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
-    return int(res.stdout.strip())
+    return int(res.stdout.strip().splitlines()[-1])
 
 
 BASELINE_RSS = 0
+RUNTIME_RSS = 0
 
 
 def file_backed_rss() -> tuple[int, int]:
@@ -85,8 +95,9 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
     os.environ.setdefault("NUMBA_NUM_THREADS", str(max(args.threads, 1)))
     from solver.run import run_case
 
-    global BASELINE_RSS
+    global BASELINE_RSS, RUNTIME_RSS
     BASELINE_RSS = _baseline_rss()
+    RUNTIME_RSS = _baseline_rss(load_kernel=True)
 
     workdir = Path(args.workdir or tempfile.mkdtemp(prefix=f"stepsph_{template}_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -109,6 +120,9 @@ def main(template: str, default_dp: float, default_tmax: float, argv=None,
           f"(state arrays {s['state_bytes_per_particle']:.0f} B/particle; above the "
           f"{BASELINE_RSS / 2**20:.0f} MiB of a process that has only imported the solver: "
           f"{max(s['peak_rss_bytes'] - BASELINE_RSS, 0) / s['particles']:.0f} B/particle)")
+    print(f"  above runtime {max(s['peak_rss_bytes'] - RUNTIME_RSS, 0) / s['particles']:.0f} "
+          f"B/particle (the peak less the {RUNTIME_RSS / 2**20:.0f} MiB of a process that has "
+          f"imported the solver and run one cached kernel: Numba's registries and LLVM's JIT)")
     private = max(s["peak_rss_bytes"] - file_before, 0)
     print(f"  private       at most {private / 2**20:.0f} MiB = "
           f"{private / s['particles']:.0f} B/particle (the peak less the "

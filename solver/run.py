@@ -35,6 +35,7 @@ from solver.runfolder import (
 from solver.runlog import RunLog, trim_logs
 from solver.state import State, internal_axes, make_state, scratch_copy
 from solver.terms import tait_pressure
+from solver.threads import ThreadGovernor
 from solver.threads import policy as threads_policy
 from xmlcase.fileio import ChunkedArray, atomic_write_text
 from xmlcase.processes import start_ticks
@@ -375,6 +376,8 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
     message = ""
     compile_s = 0.0
     stepper = None
+    governor = None
+    threads_asked = _threads()
     particle_steps = 0
     last_dt = 0.0
     # the snapshot a restart would continue from, and the step it describes
@@ -406,6 +409,13 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             compile_s = time.perf_counter() - t0
             log.log(f"Kernels ready in {compile_s:.2f} s (compile or cache load) on "
                     f"{stepper.device_name}")
+            if stepper.device_name == "cpu":
+                # the slabs stay cut for the threads asked for: the same sums on fewer threads
+                stepper.pair_work.threads = threads_asked
+                if os.environ.get("STEPSPH_THREAD_GOVERNOR", "1") != "0":
+                    governor = ThreadGovernor(threads_asked)
+                if governor is not None and governor.current != threads_asked:
+                    _log_threads(log, governor)
             if write_first:
                 write_part(part)
                 log.rows.append([part, repr(st.time), st.step, 0.0, st.n, st.n_out, 0.0]
@@ -454,6 +464,8 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                     write_part(part)
                     _log_part(st, log, zones, part, last_dt, time.perf_counter() - wall0)
                 now = time.perf_counter()
+                if governor is not None and governor.poll(now) is not None:
+                    _log_threads(log, governor)
                 if progress is not None and now - last_progress > (1.0 if tty else 10.0):
                     last_progress = now
                     _progress_line(st, progress, tty, now - wall0, step_start, t_start)
@@ -487,6 +499,9 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             raise RunFailed(message) from exc
         finally:
             wall_s = time.perf_counter() - wall0
+            if governor is not None:
+                governed = governor.summary(time.perf_counter())
+                governor.restore()  # the process goes on with the threads it had
             cpu_s = time.process_time() - cpu0
             if tty:
                 print(file=progress, flush=True)
@@ -509,7 +524,7 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
                 "steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
                 "dt_clamped_to_dtmin": st.dt_clamped,
                 "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
-                "threads": _threads(),
+                "threads": threads_asked,
                 "threading": threads_policy(),
                 "features": cfg.features.as_dict(),
                 "last_part": part,
@@ -519,6 +534,8 @@ def simulate(st: State, outdir: Path, part: int, log: RunLog, progress: TextIO |
             if stepper is not None and stepper.device_name != "cpu":
                 summary["device_bytes_per_particle"] = (stepper.device_bytes()
                                                         / max(st.n_alloc, 1))
+            if governor is not None:
+                summary["threads_governor"] = governed
             if stop.signum is not None:
                 summary["signal"] = signal.Signals(stop.signum).name
             def sync_host() -> None:
@@ -567,6 +584,13 @@ def _progress_line(st: State, progress: TextIO, tty: bool, el: float, step_start
     line = (f"t={st.time:.4f}/{cfg.time_max:g} s  steps={st.step}  "
             f"{rate:.0f} steps/s  np={st.n}  out={st.n_out}  ETA {_fmt_s(eta)}")
     print(("\r" + line) if tty else line, end="" if tty else "\n", file=progress, flush=True)
+
+
+def _log_threads(log: RunLog, governor: ThreadGovernor) -> None:
+    others = governor.others()
+    log.log(f"threads: the step runs on {governor.current} of {governor.requested} "
+            f"({others:.0f} runnable thread{'s' if others != 1 else ''} of other processes "
+            f"on {governor.cores} cores; solver.threads.ThreadGovernor)")
 
 
 def _threads() -> int:

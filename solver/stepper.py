@@ -99,13 +99,17 @@ class PairWork:
         self.row_work = np.zeros(0)
         #: 3-D: 1 for the particles the pair loop skips (walls with no fluid in reach)
         self.quiet = np.zeros(0, dtype=np.uint8)
+        #: the threads the slabs are cut for; None: those Numba runs now. A run pins it to the
+        #: threads asked for, so the sums do not change when ``solver.threads.ThreadGovernor``
+        #: runs the step on fewer (each colour's slabs write disjoint particles).
+        self.threads: int | None = None
 
     def cut_slabs(self, st: State) -> None:
-        """Cut the slabs for this step's cell sort and the threads Numba runs now (once a
-        sort: a Symplectic step's two force evaluations share them), by each row of cells'
+        """Cut the slabs for this step's cell sort and :attr:`threads` (once a sort: a
+        Symplectic step's two force evaluations share them), by each row of cells'
         estimated pair work (:func:`solver.neighbours.pair_work_by_row`; ``acc`` is its
         scratch until the pair loop zeroes it)."""
-        nt = numba.get_num_threads()
+        nt = self.threads or numba.get_num_threads()
         nrows = int(st.grid[1] * st.grid[2])
         if (nt > 1 or self.dim == 3) and st.n > 0:
             if self.row_work.shape[0] != nrows:

@@ -47,6 +47,60 @@ def test_restart_ends_where_uninterrupted_run_ends(tmp_path, integrator):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
 
 
+def squeezed_run(root: str) -> dict:
+    """Run the small dam break on two threads, then again with the thread governor's samples
+    faked (every core but one busy); what the test below checks (in a process with two Numba
+    threads, ``NUMBA_NUM_THREADS=2``)."""
+    import os
+
+    import numba
+
+    import solver.threads as threads
+
+    numba.set_num_threads(2)
+    f = Features(dim=2, density_diffusion=DensityDT.FOURTAKAS)
+    cfg, arrs = small_dambreak(f, time_max=0.03, time_out=0.015)
+    os.environ["STEPSPH_THREAD_GOVERNOR"] = "0"
+    free = Path(root) / "free"
+    s_free = simulate(make_state(cfg, *arrs), free, 0, RunLog(free))
+    busy = float((os.cpu_count() or 2) - 1)
+    os.environ["STEPSPH_THREAD_GOVERNOR"] = "1"
+    threads.others_now = lambda: busy
+    threads.others_running = lambda: busy
+    squeezed = Path(root) / "squeezed"
+    s_sq = simulate(make_state(cfg, *arrs), squeezed, 0, RunLog(squeezed))
+    a = read_snapshot(list_snapshots(free / "data")[-1])
+    b = read_snapshot(list_snapshots(squeezed / "data")[-1])
+    return {"free_governed": "threads_governor" in s_free, "governor": s_sq["threads_governor"],
+            "threads": s_sq["threads"], "threads_after": numba.get_num_threads(),
+            "logged": "the step runs on 1 of 2" in (squeezed / "Run.out").read_text(),
+            "steps": [a.step, b.step, s_free["steps"]], "times": [a.time, b.time],
+            "equal": {k: bool(np.array_equal(getattr(a, k), getattr(b, k)))
+                      for k in ("pos", "vel", "rho", "idp")}}
+
+
+def test_run_squeezed_onto_fewer_threads_gives_the_same_numbers(tmp_path):
+    """``solver.threads.ThreadGovernor``: a run that other processes squeeze onto one of its
+    two threads ends bit for bit where the run on both ends, since the pair loop's slabs stay
+    cut for the threads asked for; the process gets its two threads back afterwards. In a
+    process of its own: the suite's processes have one Numba thread (tests/conftest.py)."""
+    import os
+    import subprocess
+
+    code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            "from test_run import squeezed_run; "
+            f"print(json.dumps(squeezed_run({str(tmp_path)!r})))")
+    env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-3000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert not r["free_governed"]
+    assert r["governor"]["fewest"] == 1 and r["governor"]["seconds_reduced"] > 0
+    assert r["threads"] == 2 and r["threads_after"] == 2 and r["logged"]
+    assert r["steps"][0] == r["steps"][1] == r["steps"][2] and r["times"][0] == r["times"][1]
+    assert r["equal"] == {"pos": True, "vel": True, "rho": True, "idp": True}
+
+
 def test_divergence_stops_with_message_and_keeps_snapshots(tmp_path):
     # A fixed dt 20 times the stable one blows the run up within a few steps.
     cfg, arrs = small_dambreak(Features(dim=2), time_max=0.5, time_out=0.012, dt_fixed=3e-3)
