@@ -143,6 +143,38 @@ def others_now(samples: int = 7, interval_s: float = 0.003) -> float | None:
     return statistics.median(got)
 
 
+def sees_its_cores() -> bool:
+    """True where ``procs_running`` tells what competes for this process's cores: it may run
+    on every core of the machine and no CPU quota caps it.
+
+    ``/proc/stat`` counts the whole machine's runnable threads; inside a cpuset (a batch job's
+    share of a node) or under a container's CPU quota, other jobs' threads would look like
+    competition that does not touch this process's cores, so the governor stays out there.
+    """
+    try:
+        if len(os.sched_getaffinity(0)) < (os.cpu_count() or 1):
+            return False
+    except (AttributeError, OSError):
+        pass
+    paths = [("/sys/fs/cgroup/cpu.max", "max"), ("/sys/fs/cgroup/cpu/cpu.cfs_quota_us", "-1")]
+    try:
+        with open("/proc/self/cgroup", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("0::"):  # cgroup v2: the process's own group
+                    paths.append((f"/sys/fs/cgroup{line[3:].strip()}/cpu.max", "max"))
+    except OSError:
+        pass
+    for path, unlimited in paths:
+        try:
+            with open(path, encoding="ascii", errors="replace") as fh:
+                first = fh.read().split()[0]
+        except (OSError, IndexError):
+            continue
+        if first != unlimited:
+            return False
+    return True
+
+
 def threads_for(others: float, requested: int, cores: int) -> int:
     """Threads to run on beside ``others`` runnable threads: all ``requested`` while they and
     the others fit the cores within half a core (the rule of
@@ -159,13 +191,14 @@ class ThreadGovernor:
     runnable threads (:func:`others_running`) and, from the median of the last ``window``
     samples (a short command does not count, a process that keeps a core busy does), sets the
     threads Numba runs (:func:`threads_for`; ``set_threads`` is ``numba.set_num_threads``).
-    The first decision comes at once, from :func:`others_now`.
+    The first decision comes at once, from :func:`others_now`. Inactive for one thread and
+    where :func:`sees_its_cores` is False (a cpuset or a CPU quota).
     """
 
     def __init__(self, requested: int, cores: int | None = None, every_s: float = 0.2,
                  window: int = 5, sample: Callable[[], float | None] | None = None,
                  set_threads: Callable[[int], None] | None = None,
-                 first: float | None = None) -> None:
+                 first: float | None = None, watch: bool | None = None) -> None:
         self.requested = max(1, int(requested))
         self.cores = cores or os.cpu_count() or 1
         self.every_s = every_s
@@ -183,7 +216,9 @@ class ThreadGovernor:
         self.reduced_s = 0.0
         self._next = 0.0
         self._since = None
-        self.active = self.requested > 1
+        #: False for one thread, or where the readings say nothing of this process's cores
+        #: (:func:`sees_its_cores`; ``watch`` overrides)
+        self.active = self.requested > 1 and (sees_its_cores() if watch is None else watch)
         if self.active:
             if first is None:
                 first = others_now()
@@ -234,5 +269,5 @@ class ThreadGovernor:
         reduced = self.reduced_s
         if self.current < self.requested and self._since is not None:
             reduced += now - self._since
-        return {"requested": self.requested, "switches": self.switches,
+        return {"watching": self.active, "requested": self.requested, "switches": self.switches,
                 "fewest": self.fewest, "seconds_reduced": round(reduced, 3)}

@@ -67,6 +67,7 @@ def squeezed_run(root: str) -> dict:
     os.environ["STEPSPH_THREAD_GOVERNOR"] = "1"
     threads.others_now = lambda: busy
     threads.others_running = lambda: busy
+    threads.sees_its_cores = lambda: True  # also where a cpuset or quota would switch it off
     squeezed = Path(root) / "squeezed"
     s_sq = simulate(make_state(cfg, *arrs), squeezed, 0, RunLog(squeezed))
     a = read_snapshot(list_snapshots(free / "data")[-1])

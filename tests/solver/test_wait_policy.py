@@ -71,7 +71,8 @@ def test_governor_follows_the_median_of_its_samples():
     feed = iter([1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
     calls = []
     gov = threads.ThreadGovernor(2, cores=2, every_s=0.25, window=5,
-                                 sample=lambda: next(feed), set_threads=calls.append, first=1.0)
+                                 sample=lambda: next(feed), set_threads=calls.append, first=1.0,
+                                 watch=True)
     assert gov.current == 1 and calls == [1]
     assert gov.poll(0.0) is None  # window 1, 1, 1, 1, 1
     assert gov.poll(0.1) is None  # not due: no sample taken
@@ -89,11 +90,14 @@ def test_governor_follows_the_median_of_its_samples():
 
 
 def test_governor_leaves_a_one_thread_run_alone():
+    """Nothing to take from one thread; and inside a cpuset or under a CPU quota the machine's
+    runnable count says nothing of the process's own cores (``watch`` False)."""
     calls = []
-    gov = threads.ThreadGovernor(1, cores=2, sample=lambda: 5.0, set_threads=calls.append,
-                                 first=5.0)
-    assert gov.poll(0.0) is None and gov.poll(10.0) is None and calls == []
-    assert gov.summary(1.0)["switches"] == 0
+    for requested, watch in ((1, True), (2, False)):
+        gov = threads.ThreadGovernor(requested, cores=2, sample=lambda: 5.0,
+                                     set_threads=calls.append, first=5.0, watch=watch)
+        assert gov.poll(0.0) is None and gov.poll(10.0) is None and calls == []
+        assert gov.summary(1.0)["switches"] == 0 and not gov.summary(1.0)["watching"]
 
 
 def test_others_running_reads_proc_stat():
@@ -102,3 +106,11 @@ def test_others_running_reads_proc_stat():
     assert threads.own_running_tasks() >= 1
     others = threads.others_running()
     assert others is not None and others >= 0.0
+
+
+def test_a_cpuset_smaller_than_the_machine_is_not_watched(monkeypatch):
+    if not hasattr(os, "sched_getaffinity"):
+        pytest.skip("no sched_getaffinity")
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+    assert threads.sees_its_cores() is False
