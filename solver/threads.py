@@ -113,34 +113,20 @@ def own_running_tasks() -> int:
 
 
 def others_running() -> float | None:
-    """Runnable threads of other processes now: ``procs_running`` of ``/proc/stat`` less this
-    process's own (its spinning workers are not competition). None without ``/proc/stat``."""
-    from xmlcase.processes import PROC_STAT
+    """Runnable threads of other processes now, one reading: ``procs_running`` of
+    ``/proc/stat`` less this process's own (its spinning workers are not competition).
+    None without ``/proc/stat``."""
+    from xmlcase.processes import runnable_others
 
-    try:
-        with open(PROC_STAT, encoding="ascii", errors="replace") as fh:
-            for line in fh:
-                if line.startswith("procs_running"):
-                    return max(0.0, float(int(line.split()[1]) - own_running_tasks()))
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
+    return runnable_others(samples=1, own=own_running_tasks)
 
 
-def others_now(samples: int = 7, interval_s: float = 0.003) -> float | None:
-    """The median of ``samples`` :func:`others_running` readings ``interval_s`` apart (the
-    sampling of :func:`xmlcase.processes.runnable_others`, without this process's threads)."""
-    import time
+def others_now() -> float | None:
+    """The median of seven :func:`others_running` readings 3 ms apart
+    (:func:`xmlcase.processes.runnable_others`, without this process's threads)."""
+    from xmlcase.processes import runnable_others
 
-    got = []
-    for k in range(max(1, samples)):
-        x = others_running()
-        if x is None:
-            return None
-        got.append(x)
-        if k + 1 < samples:
-            time.sleep(interval_s)
-    return statistics.median(got)
+    return runnable_others(own=own_running_tasks)
 
 
 def sees_its_cores() -> bool:

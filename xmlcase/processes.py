@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import statistics
+from collections.abc import Callable
 
 
 def pid_alive(pid: int) -> bool:
@@ -83,16 +84,18 @@ def same_process_alive(pid: int, ticks: int | None, written_at: float | None = N
 PROC_STAT = "/proc/stat"
 
 
-def runnable_others(samples: int = 7, interval_s: float = 0.003) -> float | None:
+def runnable_others(samples: int = 7, interval_s: float = 0.003,
+                    own: Callable[[], int] | None = None) -> float | None:
     """Number of other processes (threads) running or ready to run, now.
 
     Linux counts the runnable tasks of the whole system in ``procs_running`` of ``/proc/stat``,
     the caller included; this reads it ``samples`` times ``interval_s`` apart and returns the
-    median minus one (the caller): the median ignores a kernel thread or a short command that
-    happened to run at one sample, and counts a process that keeps a core busy. Unlike the
-    load average, which decays over a minute and so still counts a job that has just finished
-    (a solver run started right after another one would see its predecessor's load), it says
-    what competes for the cores at this moment.
+    median less the caller's own runnable threads (``own()``, by default one: the calling
+    thread): the median ignores a kernel thread or a short command that happened to run at
+    one sample, and counts a process that keeps a core busy. Unlike the load average, which
+    decays over a minute and so still counts a job that has just finished (a solver run
+    started right after another one would see its predecessor's load), it says what competes
+    for the cores at this moment.
     None where ``/proc/stat`` is not available (use the load average then).
     """
     import time
@@ -101,17 +104,14 @@ def runnable_others(samples: int = 7, interval_s: float = 0.003) -> float | None
     for k in range(max(1, samples)):
         try:
             with open(PROC_STAT, encoding="ascii", errors="replace") as fh:
-                for line in fh:
-                    if line.startswith("procs_running"):
-                        counts.append(int(line.split()[1]))
-                        break
-        except (OSError, ValueError, IndexError):
+                running = next(int(line.split()[1]) for line in fh
+                               if line.startswith("procs_running"))
+        except (OSError, ValueError, IndexError, StopIteration):
             return None
+        counts.append(running - (own() if own is not None else 1))
         if k + 1 < samples:
             time.sleep(interval_s)
-    if not counts:
-        return None
-    return max(0.0, statistics.median(counts) - 1.0)
+    return max(0.0, float(statistics.median(counts)))
 
 
 def cores_busy(threads: int, cores: int | None = None) -> tuple[float, int] | None:
